@@ -5,6 +5,7 @@
 //! `scene` → `assets` → `sim` → `render` → `lang`/`model` → `grasp` → `bench`.
 
 pub mod assets;
+pub mod bench;
 pub mod grasp;
 pub mod lang;
 pub mod model;

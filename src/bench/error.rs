@@ -1,0 +1,59 @@
+//! Errors of the benchmark layer.
+
+use std::path::PathBuf;
+
+/// What can go wrong setting up or running a benchmark (an episode's own failures are
+/// recorded in its result line, not returned as errors).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BenchError {
+    /// A bad option value.
+    #[error("{field} {value:?}: expected {expected}")]
+    InvalidArgument {
+        /// The option or field, e.g. `--shard`.
+        field: String,
+        /// The value given.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+    /// A file could not be read or written.
+    #[error("{}: {message}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// A results or summary file is malformed.
+    #[error("{}:{line}: {message}", path.display())]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// Line (1-based; 0 when unknown).
+        line: usize,
+        /// What is wrong and what was expected.
+        message: String,
+    },
+    /// A policy could not be set up (not an episode failure: e.g. the model does not load).
+    #[error("policy {policy}: {message}")]
+    Policy {
+        /// The policy's name.
+        policy: String,
+        /// What failed.
+        message: String,
+    },
+    /// Something below the benchmark failed outside an episode.
+    #[error("{0}")]
+    Setup(String),
+}
+
+impl BenchError {
+    /// An I/O error on `path`.
+    pub fn io(path: impl Into<PathBuf>, e: impl std::fmt::Display) -> Self {
+        BenchError::Io {
+            path: path.into(),
+            message: e.to_string(),
+        }
+    }
+}
