@@ -35,6 +35,14 @@ pub enum BenchError {
         /// What is wrong and what was expected.
         message: String,
     },
+    /// A scene cannot be used for the benchmark.
+    #[error("{file}: {message}")]
+    Scene {
+        /// The scene (or robot) file.
+        file: String,
+        /// What is wrong and what was expected.
+        message: String,
+    },
     /// A policy could not be set up (not an episode failure: e.g. the model does not load).
     #[error("policy {policy}: {message}")]
     Policy {

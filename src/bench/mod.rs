@@ -4,10 +4,25 @@
 //! parallel with results appended as they finish, metrics with Wilson intervals, reports
 //! (`summary.json`, `summary.md`, `report.html`) and shards.
 
+mod builtin;
+mod episode;
 mod error;
 mod policy;
 mod record;
+mod runner;
 
+pub use builtin::{
+    EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
+};
+pub use episode::{
+    EpisodeContext, EpisodeSpec, episode_dir, episode_scene, load_scene_robot,
+    plan_scene_episodes, run_episode,
+};
 pub use error::BenchError;
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
 pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
+pub use runner::{
+    BenchConfig, MANIFEST_FILE, Manifest, ManifestScene, ProgressFn, RESULTS_FILE, RunOutput,
+    Shard, Suite, default_model_dir, default_suite, load_suite, read_results, results_text, run,
+    write_atomic,
+};

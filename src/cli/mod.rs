@@ -1,5 +1,6 @@
 //! The `handme` command line: clap parsing, `--json` output, exit codes.
 
+mod bench;
 mod grasp;
 mod model;
 mod objects;
@@ -164,6 +165,59 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         cache: Option<PathBuf>,
     },
+    /// Run the benchmark: episodes of retrieval and grasping, results in DIR (results.jsonl,
+    /// summary.json, summary.md, report.html). No arguments: the default suite.
+    Bench {
+        /// Scene files (default: every scene in scenes/).
+        scenes: Vec<PathBuf>,
+        /// Episodes per scene (default: each scene's [episodes] count).
+        #[arg(long, value_name = "N")]
+        episodes: Option<usize>,
+        /// Run seed.
+        #[arg(long, value_name = "S", default_value_t = 0)]
+        seed: u64,
+        /// embedding, random, oracle or external:CMD.
+        #[arg(long, value_name = "R", default_value = "embedding")]
+        retriever: String,
+        /// Model directory for the embedding retriever (default: the bundled models/default).
+        #[arg(long, value_name = "DIR")]
+        model: Option<PathBuf>,
+        /// Episodes run in parallel (default: one per core).
+        #[arg(long, value_name = "J")]
+        jobs: Option<usize>,
+        /// Run one deterministic share of the episodes, I of N (1-based).
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Run folder.
+        #[arg(long, value_name = "DIR", default_value = "bench-out")]
+        out: PathBuf,
+        /// Complete an interrupted run in --out.
+        #[arg(long)]
+        resume: bool,
+        /// Seconds an external policy may take per episode.
+        #[arg(long, value_name = "S", default_value_t = 10.0)]
+        policy_timeout: f64,
+        /// Side of the square crops given to the retriever (the model's input: 64).
+        #[arg(long, value_name = "PX", default_value_t = 64)]
+        crop_size: u32,
+        /// What the crops show (the model was trained on masked crops).
+        #[arg(long, value_enum, default_value = "masked")]
+        crop_mode: render::CropModeArg,
+        /// Keep every episode's rgb.png and depth.png (always kept for external policies).
+        #[arg(long)]
+        keep_frames: bool,
+        /// Graphics adapter: a substring of its name (default: HANDME_ADAPTER, else the best).
+        #[arg(long, value_name = "SUBSTR")]
+        adapter: Option<String>,
+    },
+    /// Merge the run folders of shards into one summary (equal to one unsharded run).
+    Merge {
+        /// Shard run folders.
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+    },
     /// Score image files (object crops) for one command, like the paper's robot demo.
     Retrieve {
         /// The request, e.g. "Hand me something to cut".
@@ -260,6 +314,38 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             },
             cli.assets.as_deref(),
         ),
+        Command::Bench {
+            scenes,
+            episodes,
+            seed,
+            retriever,
+            model: dir,
+            jobs,
+            shard,
+            out,
+            resume,
+            policy_timeout,
+            crop_size,
+            crop_mode,
+            keep_frames,
+            adapter,
+        } => bench::run(&bench::BenchArgs {
+            scenes,
+            episodes,
+            seed,
+            retriever,
+            model: dir,
+            jobs,
+            shard,
+            out,
+            resume,
+            policy_timeout_s: policy_timeout,
+            crop_size,
+            crop_mode,
+            keep_frames,
+            adapter,
+        }),
+        Command::Merge { dirs, out } => bench::merge(&dirs, &out),
         Command::Retrieve {
             command,
             crops,

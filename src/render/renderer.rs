@@ -739,6 +739,20 @@ impl Renderer {
             .map(|m| u64::from(m.index_count / 3))
     }
 
+    /// Meshes uploaded so far (the id the next upload gets).
+    pub fn mesh_count(&self) -> usize {
+        self.meshes.len()
+    }
+
+    /// Frees every mesh uploaded after the first `count` (their [`MeshId`]s become invalid;
+    /// drawing one is an error) and the cached textures no remaining mesh owner holds. A
+    /// long run that uploads each episode's objects calls this between episodes.
+    pub fn truncate_meshes(&mut self, count: usize) {
+        self.meshes.truncate(count);
+        // The cache holds one reference; a texture also held by a caller's mesh stays.
+        self.textures.retain(|(t, _)| Arc::strong_count(t) > 1);
+    }
+
     /// Uploads a mesh (vertices, indices, material, texture) once; draw it with
     /// [`DrawItem`]s that name the returned id. UVs follow OBJ (v = 0 at the image bottom)
     /// and are flipped on upload; a texture on a mesh without UVs is ignored. Missing

@@ -33,7 +33,7 @@ mod world;
 
 pub use config::{FrictionCombine, WorldConfig};
 pub use error::SimError;
-pub use scene_world::PlacedObject;
+pub use scene_world::{PlacedObject, derive_seed};
 pub use spec::{
     ArticulationSpec, ColliderSpec, JointKind, JointSpec, LinkSpec, ObjectSpec, ShapeSpec,
     TableSpec,

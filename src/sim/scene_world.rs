@@ -36,7 +36,7 @@ pub struct PlacedObject {
 }
 
 /// SplitMix64 of `seed` mixed with a stream tag and an index: decorrelated child seeds.
-fn derive_seed(seed: u64, stream: u64, index: u64) -> u64 {
+pub fn derive_seed(seed: u64, stream: u64, index: u64) -> u64 {
     let mut z = seed
         ^ stream.wrapping_mul(0xd1b5_4a32_d192_ed03)
         ^ index.wrapping_mul(0x8cb9_2ba7_2f3d_8dd7);

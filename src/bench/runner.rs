@@ -1,0 +1,671 @@
+//! Runs: the episode list of a suite (or one shard of it), episodes in parallel over worker
+//! threads, `results.jsonl` appended and flushed as each episode finishes, `--resume`, and
+//! the final files.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::assets::{ObjectLibrary, RobotModel};
+use crate::render::{AdapterChoice, CropConfig, CropMode, RenderConfig, Renderer};
+use crate::scene::{Scene, load_scene};
+
+use super::builtin::{
+    EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
+};
+use super::episode::{EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes, run_episode};
+use super::error::BenchError;
+use super::policy::Retriever;
+use super::record::EpisodeRecord;
+
+/// The results file of a run folder.
+pub const RESULTS_FILE: &str = "results.jsonl";
+/// The run's resolved configuration, written when it starts.
+pub const MANIFEST_FILE: &str = "run.json";
+
+/// One shard of a run: `index` of `count`, 1-based (`--shard 2/3`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// 1..=count.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `I/N` with 1 <= I <= N.
+    pub fn parse(text: &str) -> Result<Self, BenchError> {
+        let bad = || BenchError::InvalidArgument {
+            field: "--shard".into(),
+            value: text.into(),
+            expected: "I/N with 1 <= I <= N, e.g. 2/8".into(),
+        };
+        let (i, n) = text.trim().split_once('/').ok_or_else(bad)?;
+        let index: usize = i.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index == 0 || index > count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Whether the episode at `index` of the full list belongs to this shard (round robin,
+    /// so every shard gets a share of every scene).
+    pub fn contains(&self, index: usize) -> bool {
+        index % self.count == self.index - 1
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// What a run does.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    /// Scene files, in order.
+    pub scenes: Vec<PathBuf>,
+    /// Episodes per scene (`None`: each scene's `[episodes] count`).
+    pub episodes_per_scene: Option<usize>,
+    /// The run seed.
+    pub seed: u64,
+    /// The retriever.
+    pub retriever: RetrieverSpec,
+    /// Time an external policy gets per episode (s).
+    pub policy_timeout_s: f64,
+    /// Worker threads.
+    pub jobs: usize,
+    /// Run only this shard.
+    pub shard: Option<Shard>,
+    /// The run folder.
+    pub out: PathBuf,
+    /// Complete an interrupted run in `out` instead of starting afresh.
+    pub resume: bool,
+    /// Crop side (px).
+    pub crop_size_px: u32,
+    /// Crop mode.
+    pub crop_mode: CropMode,
+    /// Crop margin (fraction of the mask box's longer side).
+    pub crop_margin_fraction: f64,
+    /// Keep each episode's `rgb.png` and `depth.png` (always on for external policies).
+    pub keep_frames: bool,
+    /// Adapter choice for the renderers.
+    pub adapter: AdapterChoice,
+}
+
+/// The bundled model folder: `$HANDME_MODEL`, else the crate's `models/default`.
+pub fn default_model_dir() -> PathBuf {
+    match std::env::var_os("HANDME_MODEL") {
+        Some(d) if !d.is_empty() => PathBuf::from(d),
+        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default"),
+    }
+}
+
+/// The default suite: every scene in the crate's `scenes/` folder, by name.
+pub fn default_suite() -> Result<Vec<PathBuf>, BenchError> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let rd = std::fs::read_dir(&dir).map_err(|e| BenchError::io(&dir, e))?;
+    let mut out: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    out.sort();
+    Ok(out)
+}
+
+impl BenchConfig {
+    /// The defaults of `handme bench` with no arguments: the default suite, the bundled
+    /// model, seed 0, one job per core, 64 px masked crops (the model's input), `out`.
+    pub fn defaults(out: PathBuf) -> Result<Self, BenchError> {
+        Ok(Self {
+            scenes: default_suite()?,
+            episodes_per_scene: None,
+            seed: 0,
+            retriever: RetrieverSpec::Embedding {
+                model_dir: default_model_dir(),
+            },
+            policy_timeout_s: 10.0,
+            jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            shard: None,
+            out,
+            resume: false,
+            crop_size_px: 64,
+            crop_mode: CropMode::Masked,
+            crop_margin_fraction: 0.08,
+            keep_frames: false,
+            adapter: AdapterChoice::FromEnv,
+        })
+    }
+}
+
+/// FNV-1a of bytes, as a hex digest of files in the manifest.
+fn digest(bytes: &[u8]) -> String {
+    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    format!("{h:016x}")
+}
+
+/// One scene of a run's manifest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ManifestScene {
+    /// Its name.
+    pub name: String,
+    /// The file as given.
+    pub file: String,
+    /// FNV-1a digest of the file's bytes.
+    pub digest: String,
+    /// Episodes of this scene.
+    pub episodes: usize,
+}
+
+/// `run.json`: everything that decides a run's results (not `jobs`, not the folder), so a
+/// `--resume` or a `merge` can check that the pieces belong together.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// handme's version.
+    pub handme_version: String,
+    /// The scenes, in order.
+    pub scenes: Vec<ManifestScene>,
+    /// The run seed.
+    pub seed: u64,
+    /// The retriever's name.
+    pub retriever: String,
+    /// The model folder and the digest of its weights (embedding retriever only).
+    pub model: Option<(String, String)>,
+    /// The grasper's name.
+    pub grasper: String,
+    /// Crop side (px).
+    pub crop_size_px: u32,
+    /// `masked` or `context`.
+    pub crop_mode: String,
+    /// Crop margin.
+    pub crop_margin_fraction: f64,
+    /// External policy timeout (s).
+    pub policy_timeout_s: f64,
+    /// Episodes of the whole (unsharded) run.
+    pub total_episodes: usize,
+    /// The shard this folder holds (`None`: all episodes).
+    pub shard: Option<Shard>,
+}
+
+impl Manifest {
+    /// The manifest with the shard removed: what shards of one run share.
+    pub fn unsharded(&self) -> Manifest {
+        Manifest {
+            shard: None,
+            ..self.clone()
+        }
+    }
+
+    /// Reads `dir/run.json`.
+    pub fn load(dir: &Path) -> Result<Manifest, BenchError> {
+        let p = dir.join(MANIFEST_FILE);
+        let text = std::fs::read_to_string(&p).map_err(|e| BenchError::io(&p, e))?;
+        serde_json::from_str(&text).map_err(|e| BenchError::Malformed {
+            path: p,
+            line: e.line(),
+            message: e.to_string(),
+        })
+    }
+}
+
+/// A loaded suite: scenes, their robots, the episode list.
+pub struct Suite {
+    /// The scenes, in order.
+    pub scenes: Vec<Scene>,
+    /// Each scene's robot.
+    pub robots: Vec<RobotModel>,
+    /// Every episode of the (unsharded) run, in order.
+    pub episodes: Vec<EpisodeSpec>,
+    /// The manifest.
+    pub manifest: Manifest,
+}
+
+/// Loads the scenes and plans every episode.
+pub fn load_suite(cfg: &BenchConfig, lib: &ObjectLibrary) -> Result<Suite, BenchError> {
+    if cfg.scenes.is_empty() {
+        return Err(BenchError::InvalidArgument {
+            field: "SCENE".into(),
+            value: String::new(),
+            expected: "at least one scene file".into(),
+        });
+    }
+    let mut scenes = Vec::new();
+    let mut robots = Vec::new();
+    let mut episodes = Vec::new();
+    let mut mscenes = Vec::new();
+    let mut names = BTreeSet::new();
+    for (i, path) in cfg.scenes.iter().enumerate() {
+        let scene = load_scene(path).map_err(|e| BenchError::Scene {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        if !names.insert(scene.name.clone()) {
+            return Err(BenchError::Scene {
+                file: path.display().to_string(),
+                message: format!(
+                    "name {:?} is used by another scene of the run; expected unique scene names",
+                    scene.name
+                ),
+            });
+        }
+        let count = cfg.episodes_per_scene.unwrap_or(scene.episodes.count);
+        let planned = plan_scene_episodes(&scene, i, lib, cfg.seed, count, episodes.len())?;
+        let bytes = std::fs::read(path).map_err(|e| BenchError::io(path, e))?;
+        mscenes.push(ManifestScene {
+            name: scene.name.clone(),
+            file: path.display().to_string(),
+            digest: digest(&bytes),
+            episodes: count,
+        });
+        episodes.extend(planned);
+        robots.push(load_scene_robot(&scene)?);
+        scenes.push(scene);
+    }
+    let model = match &cfg.retriever {
+        RetrieverSpec::Embedding { model_dir } => {
+            let p = model_dir.join("model.bpk");
+            let bytes = std::fs::read(&p).map_err(|e| BenchError::Policy {
+                policy: "embedding".into(),
+                message: format!("{}: {e}", p.display()),
+            })?;
+            Some((model_dir.display().to_string(), digest(&bytes)))
+        }
+        _ => None,
+    };
+    let manifest = Manifest {
+        handme_version: env!("CARGO_PKG_VERSION").into(),
+        scenes: mscenes,
+        seed: cfg.seed,
+        retriever: cfg.retriever.name(),
+        model,
+        grasper: "scripted".into(),
+        crop_size_px: cfg.crop_size_px,
+        crop_mode: match cfg.crop_mode {
+            CropMode::Masked => "masked".into(),
+            CropMode::Context => "context".into(),
+        },
+        crop_margin_fraction: cfg.crop_margin_fraction,
+        policy_timeout_s: cfg.policy_timeout_s,
+        total_episodes: episodes.len(),
+        shard: cfg.shard,
+    };
+    Ok(Suite {
+        scenes,
+        robots,
+        episodes,
+        manifest,
+    })
+}
+
+/// Reads a results file; a last line cut short by an interruption is dropped (and its
+/// length returned, so that appending can start after the last complete line).
+pub fn read_results(path: &Path) -> Result<(Vec<EpisodeRecord>, u64), BenchError> {
+    let file = std::fs::File::open(path).map_err(|e| BenchError::io(path, e))?;
+    let mut reader = std::io::BufReader::new(file);
+    let mut out = Vec::new();
+    let mut good_len = 0u64;
+    let mut line = String::new();
+    let mut n = 0;
+    loop {
+        line.clear();
+        let read = reader
+            .read_line(&mut line)
+            .map_err(|e| BenchError::io(path, e))?;
+        if read == 0 {
+            break;
+        }
+        n += 1;
+        if !line.ends_with('\n') {
+            // Cut short: the episode will run again.
+            break;
+        }
+        if line.trim().is_empty() {
+            good_len += read as u64;
+            continue;
+        }
+        let rec: EpisodeRecord =
+            serde_json::from_str(line.trim_end()).map_err(|e| BenchError::Malformed {
+                path: path.to_path_buf(),
+                line: n,
+                message: format!("{e}: expected one episode record per line"),
+            })?;
+        out.push(rec);
+        good_len += read as u64;
+    }
+    Ok((out, good_len))
+}
+
+/// Writes `text` to `path` through a temporary file in the same folder.
+pub fn write_atomic(path: &Path, text: &str) -> Result<(), BenchError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, text).map_err(|e| BenchError::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| BenchError::io(path, e))
+}
+
+/// Records sorted by index, one JSON object per line.
+pub fn results_text(records: &[EpisodeRecord]) -> Result<String, BenchError> {
+    let mut sorted: Vec<&EpisodeRecord> = records.iter().collect();
+    sorted.sort_by_key(|r| r.index);
+    let mut text = String::new();
+    for r in sorted {
+        let line = serde_json::to_string(r).map_err(|e| BenchError::Setup(e.to_string()))?;
+        text.push_str(&line);
+        text.push('\n');
+    }
+    Ok(text)
+}
+
+/// What a finished run produced.
+#[derive(Clone, Debug)]
+pub struct RunOutput {
+    /// All records of the run folder (earlier ones of a resumed run included), by index.
+    pub records: Vec<EpisodeRecord>,
+    /// Episodes this call ran.
+    pub ran: usize,
+    /// Wall time of this call (s).
+    pub wall_s: f64,
+    /// The manifest.
+    pub manifest: Manifest,
+    /// The renderer's adapter (empty when no episode ran).
+    pub adapter: String,
+    /// Restarts of external policy processes.
+    pub policy_restarts: usize,
+}
+
+/// Progress after each episode: done, total, the record.
+pub type ProgressFn<'a> = dyn Fn(usize, usize, &EpisodeRecord) + Sync + 'a;
+
+fn make_retriever(
+    cfg: &BenchConfig,
+    worker: usize,
+) -> Result<Box<dyn Retriever>, BenchError> {
+    Ok(match &cfg.retriever {
+        RetrieverSpec::Embedding { model_dir } => Box::new(EmbeddingRetriever::load(model_dir)?),
+        RetrieverSpec::Random => Box::new(RandomRetriever::new(cfg.seed)),
+        RetrieverSpec::Oracle => Box::new(OracleRetriever),
+        RetrieverSpec::External { command } => {
+            let _ = (command, worker);
+            return Err(BenchError::Policy {
+                policy: cfg.retriever.name(),
+                message: "external policies are not wired in yet".into(),
+            });
+        }
+    })
+}
+
+/// Prepares the run folder: a new run clears an earlier handme run there (never a folder
+/// that is not one); a resumed run checks that its manifest matches and keeps its complete
+/// records. Returns the records kept.
+fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeRecord>, BenchError> {
+    let out = &cfg.out;
+    let results = out.join(RESULTS_FILE);
+    let man = out.join(MANIFEST_FILE);
+    if out.exists() && !out.is_dir() {
+        return Err(BenchError::InvalidArgument {
+            field: "--out".into(),
+            value: out.display().to_string(),
+            expected: "a folder (this is a file)".into(),
+        });
+    }
+    if cfg.resume && man.exists() {
+        let old = Manifest::load(out)?;
+        if &old != manifest {
+            let a = serde_json::to_value(&old).unwrap_or_default();
+            let b = serde_json::to_value(manifest).unwrap_or_default();
+            let mut diff = Vec::new();
+            if let (Some(a), Some(b)) = (a.as_object(), b.as_object()) {
+                for (k, v) in a {
+                    if b.get(k) != Some(v) {
+                        diff.push(format!("{k}: {v} in the folder, {} now", b[k]));
+                    }
+                }
+            }
+            return Err(BenchError::InvalidArgument {
+                field: "--resume".into(),
+                value: out.display().to_string(),
+                expected: format!(
+                    "the same settings as the interrupted run; they differ in {}",
+                    diff.join("; ")
+                ),
+            });
+        }
+        if !results.exists() {
+            return Ok(Vec::new());
+        }
+        let (records, good_len) = read_results(&results)?;
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(&results)
+            .map_err(|e| BenchError::io(&results, e))?;
+        f.set_len(good_len).map_err(|e| BenchError::io(&results, e))?;
+        return Ok(records);
+    }
+    if out.is_dir() {
+        let has_files = std::fs::read_dir(out)
+            .map_err(|e| BenchError::io(out, e))?
+            .next()
+            .is_some();
+        if has_files && !man.exists() {
+            return Err(BenchError::InvalidArgument {
+                field: "--out".into(),
+                value: out.display().to_string(),
+                expected: "an empty folder, a new one or an earlier handme run folder (this one \
+                           has other files; nothing was changed)"
+                    .into(),
+            });
+        }
+        for f in [
+            RESULTS_FILE,
+            MANIFEST_FILE,
+            "summary.json",
+            "summary.md",
+            "report.html",
+        ] {
+            let p = out.join(f);
+            if p.exists() {
+                std::fs::remove_file(&p).map_err(|e| BenchError::io(&p, e))?;
+            }
+        }
+        let eps = out.join("episodes");
+        if eps.exists() {
+            std::fs::remove_dir_all(&eps).map_err(|e| BenchError::io(&eps, e))?;
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| BenchError::io(out, e))?;
+    Ok(Vec::new())
+}
+
+/// Runs the benchmark (or the shard of it that `cfg.shard` names) into `cfg.out`, calling
+/// `progress` after each episode. Episodes already in the folder are skipped when
+/// `cfg.resume`. At the end `results.jsonl` holds every record of the folder sorted by
+/// index (the same bytes, timing apart, whatever `jobs`, interruptions and resumes).
+pub fn run(
+    cfg: &BenchConfig,
+    lib: &ObjectLibrary,
+    progress: &ProgressFn<'_>,
+) -> Result<RunOutput, BenchError> {
+    let t0 = Instant::now();
+    if cfg.jobs == 0 {
+        return Err(BenchError::InvalidArgument {
+            field: "--jobs".into(),
+            value: "0".into(),
+            expected: "at least 1".into(),
+        });
+    }
+    if !(cfg.policy_timeout_s > 0.0 && cfg.policy_timeout_s.is_finite()) {
+        return Err(BenchError::InvalidArgument {
+            field: "--policy-timeout".into(),
+            value: cfg.policy_timeout_s.to_string(),
+            expected: "a positive number of seconds".into(),
+        });
+    }
+    let suite = load_suite(cfg, lib)?;
+    let kept = prepare_out(cfg, &suite.manifest)?;
+    let manifest_text = serde_json::to_string_pretty(&suite.manifest)
+        .map_err(|e| BenchError::Setup(e.to_string()))?;
+    write_atomic(&cfg.out.join(MANIFEST_FILE), &(manifest_text + "\n"))?;
+
+    let mine: Vec<&EpisodeSpec> = suite
+        .episodes
+        .iter()
+        .filter(|e| cfg.shard.is_none_or(|s| s.contains(e.index)))
+        .collect();
+    let wanted: BTreeSet<usize> = mine.iter().map(|e| e.index).collect();
+    let mut done: BTreeMap<usize, EpisodeRecord> = BTreeMap::new();
+    for r in kept {
+        if wanted.contains(&r.index) {
+            done.insert(r.index, r);
+        }
+    }
+    let todo: Vec<&EpisodeSpec> = mine
+        .iter()
+        .copied()
+        .filter(|e| !done.contains_key(&e.index))
+        .collect();
+    let total = mine.len();
+    let crop = CropConfig {
+        size_px: cfg.crop_size_px,
+        mode: cfg.crop_mode,
+        margin_fraction: cfg.crop_margin_fraction,
+        ..CropConfig::default()
+    };
+    let keep_frames = cfg.keep_frames || matches!(cfg.retriever, RetrieverSpec::External { .. });
+
+    let results_path = cfg.out.join(RESULTS_FILE);
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&results_path)
+        .map_err(|e| BenchError::io(&results_path, e))?;
+    let next = AtomicUsize::new(0);
+    let jobs = cfg.jobs.min(todo.len()).max(1);
+    let (tx, rx) = mpsc::channel::<Result<(EpisodeRecord, String), BenchError>>();
+    let mut ran = 0;
+    let mut adapter = String::new();
+    let mut first_error: Option<BenchError> = None;
+    std::thread::scope(|s| {
+        for worker in 0..jobs {
+            let tx = tx.clone();
+            let (todo, next, suite) = (&todo, &next, &suite);
+            s.spawn(move || {
+                let result = (|| -> Result<(), BenchError> {
+                    if next.load(Ordering::SeqCst) >= todo.len() {
+                        return Ok(());
+                    }
+                    let mut retriever = make_retriever(cfg, worker)?;
+                    let mut grasper = ScriptedGrasper::default();
+                    let mut renderers: Vec<((u64, u64), Renderer)> = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::SeqCst);
+                        let Some(spec) = todo.get(i) else { break };
+                        let scene = &suite.scenes[spec.scene_index];
+                        let cam = scene.cameras.first();
+                        let key = cam.map_or((0, 0), |c| (c.near_m.to_bits(), c.far_m.to_bits()));
+                        let pos = match renderers.iter().position(|(k, _)| *k == key) {
+                            Some(p) => p,
+                            None => {
+                                let mut rc = RenderConfig {
+                                    adapter: cfg.adapter.clone(),
+                                    ..RenderConfig::default()
+                                };
+                                if let Some(c) = cam {
+                                    rc.near_m = c.near_m;
+                                    rc.far_m = c.far_m;
+                                }
+                                let r = Renderer::new(rc)
+                                    .map_err(|e| BenchError::Setup(e.to_string()))?;
+                                renderers.push((key, r));
+                                renderers.len() - 1
+                            }
+                        };
+                        let renderer = &mut renderers[pos].1;
+                        let ctx = EpisodeContext {
+                            scene,
+                            robot: &suite.robots[spec.scene_index],
+                            library: lib,
+                            run_dir: &cfg.out,
+                            crop,
+                            keep_frames,
+                        };
+                        let rec = run_episode(
+                            spec,
+                            &ctx,
+                            renderer,
+                            retriever.as_mut(),
+                            &mut grasper,
+                        )?;
+                        let adapter = crate::render::adapter_summary(renderer.adapter_info());
+                        if tx.send(Ok((rec, adapter))).is_err() {
+                            break;
+                        }
+                    }
+                    Ok(())
+                })();
+                if let Err(e) = result {
+                    // Stop the others: no more episodes are handed out.
+                    next.store(usize::MAX / 2, Ordering::SeqCst);
+                    let _ = tx.send(Err(e));
+                }
+            });
+        }
+        drop(tx);
+        for msg in rx {
+            match msg {
+                Ok((rec, a)) => {
+                    if first_error.is_some() {
+                        continue;
+                    }
+                    adapter = a;
+                    let line = match serde_json::to_string(&rec) {
+                        Ok(l) => l,
+                        Err(e) => {
+                            first_error = Some(BenchError::Setup(e.to_string()));
+                            continue;
+                        }
+                    };
+                    if let Err(e) = writeln!(file, "{line}").and_then(|_| file.flush()) {
+                        first_error = Some(BenchError::io(&results_path, e));
+                        next.store(usize::MAX / 2, Ordering::SeqCst);
+                        continue;
+                    }
+                    ran += 1;
+                    progress(done.len() + 1, total, &rec);
+                    done.insert(rec.index, rec);
+                }
+                Err(e) => {
+                    if first_error.is_none() {
+                        first_error = Some(e);
+                    }
+                }
+            }
+        }
+    });
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    let records: Vec<EpisodeRecord> = done.into_values().collect();
+    write_atomic(&results_path, &results_text(&records)?)?;
+    Ok(RunOutput {
+        records,
+        ran,
+        wall_s: t0.elapsed().as_secs_f64(),
+        manifest: suite.manifest,
+        adapter,
+        policy_restarts: 0,
+    })
+}

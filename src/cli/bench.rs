@@ -1,0 +1,205 @@
+//! `handme bench` (the benchmark) and `handme merge` (shards into one summary).
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::anyhow;
+
+use handme::assets::ObjectLibrary;
+use handme::bench::{self, BenchConfig, BenchError, EpisodeRecord, RetrieverSpec, Shard};
+use handme::render::{AdapterChoice, CropMode};
+
+use super::render::CropModeArg;
+use super::{CliError, Outcome};
+
+/// The options of `handme bench`.
+#[derive(Debug)]
+pub struct BenchArgs {
+    /// Scene files (none: the default suite).
+    pub scenes: Vec<PathBuf>,
+    /// Episodes per scene.
+    pub episodes: Option<usize>,
+    /// Run seed.
+    pub seed: u64,
+    /// `embedding`, `random`, `oracle` or `external:CMD`.
+    pub retriever: String,
+    /// Model folder for `embedding`.
+    pub model: Option<PathBuf>,
+    /// Worker threads (None: one per core).
+    pub jobs: Option<usize>,
+    /// `I/N`.
+    pub shard: Option<String>,
+    /// Run folder.
+    pub out: PathBuf,
+    /// Complete an interrupted run.
+    pub resume: bool,
+    /// Seconds an external policy gets per episode.
+    pub policy_timeout_s: f64,
+    /// Crop side (px).
+    pub crop_size: u32,
+    /// Crop mode.
+    pub crop_mode: CropModeArg,
+    /// Keep each episode's rgb.png and depth.png.
+    pub keep_frames: bool,
+    /// Adapter name substring.
+    pub adapter: Option<String>,
+}
+
+/// Bad options, scenes and folders are the user's errors; the rest are handme's.
+fn bench_error(e: BenchError) -> CliError {
+    match e {
+        BenchError::InvalidArgument { .. }
+        | BenchError::Scene { .. }
+        | BenchError::Malformed { .. }
+        | BenchError::Policy { .. } => CliError::user(e),
+        _ => CliError::internal(e),
+    }
+}
+
+/// The shard from `--shard`, else from `JOB_COMPLETION_INDEX` (Kubernetes Indexed Job,
+/// 0-based) or `SLURM_ARRAY_TASK_ID` (1-based unless `SLURM_ARRAY_TASK_MIN` is 0) with
+/// `HANDME_SHARDS` giving N.
+fn shard(arg: &Option<String>) -> Result<Option<Shard>, CliError> {
+    let from_env = |var: &str, zero_based: bool| -> Result<Option<Shard>, CliError> {
+        let Ok(i) = std::env::var(var) else {
+            return Ok(None);
+        };
+        let Ok(n) = std::env::var("HANDME_SHARDS") else {
+            return Ok(None);
+        };
+        let idx: usize = i.trim().parse().map_err(|_| {
+            CliError::user(anyhow!("{var}={i:?}: expected a whole number"))
+        })?;
+        let text = format!("{}/{}", if zero_based { idx + 1 } else { idx }, n.trim());
+        Shard::parse(&text)
+            .map(Some)
+            .map_err(|e| CliError::user(anyhow!("{var} and HANDME_SHARDS: {e}")))
+    };
+    match arg {
+        Some(s) => Shard::parse(s).map(Some).map_err(bench_error),
+        None => {
+            if let Some(s) = from_env("JOB_COMPLETION_INDEX", true)? {
+                return Ok(Some(s));
+            }
+            let zero = std::env::var("SLURM_ARRAY_TASK_MIN").is_ok_and(|m| m.trim() == "0");
+            from_env("SLURM_ARRAY_TASK_ID", zero)
+        }
+    }
+}
+
+fn library() -> Result<ObjectLibrary, CliError> {
+    ObjectLibrary::bundled().map_err(CliError::internal)
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1}%", 100.0 * x)
+}
+
+/// Runs `bench`.
+pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
+    let t0 = Instant::now();
+    let mut cfg = BenchConfig::defaults(args.out.clone()).map_err(CliError::internal)?;
+    if !args.scenes.is_empty() {
+        cfg.scenes = args.scenes.clone();
+    }
+    for s in &cfg.scenes {
+        if !s.is_file() {
+            return Err(CliError::user(anyhow!(
+                "{}: no such scene file (expected a scene TOML, e.g. scenes/kitchen_counter.toml)",
+                s.display()
+            )));
+        }
+    }
+    if args.episodes == Some(0) {
+        return Err(CliError::user(anyhow!(
+            "--episodes 0: expected at least 1 episode per scene"
+        )));
+    }
+    cfg.episodes_per_scene = args.episodes;
+    cfg.seed = args.seed;
+    let model_dir = args.model.clone().unwrap_or_else(bench::default_model_dir);
+    cfg.retriever = RetrieverSpec::parse(&args.retriever, &model_dir).map_err(bench_error)?;
+    if let Some(j) = args.jobs {
+        cfg.jobs = j;
+    }
+    cfg.shard = shard(&args.shard)?;
+    cfg.resume = args.resume;
+    cfg.policy_timeout_s = args.policy_timeout_s;
+    if args.crop_size == 0 || args.crop_size > 1024 {
+        return Err(CliError::user(anyhow!(
+            "--crop-size {}: expected 1..=1024 pixels",
+            args.crop_size
+        )));
+    }
+    cfg.crop_size_px = args.crop_size;
+    cfg.crop_mode = match args.crop_mode {
+        CropModeArg::Context => CropMode::Context,
+        CropModeArg::Masked => CropMode::Masked,
+    };
+    cfg.keep_frames = args.keep_frames;
+    cfg.adapter = match &args.adapter {
+        Some(s) if !s.trim().is_empty() => AdapterChoice::NameContains(s.clone()),
+        _ => AdapterChoice::FromEnv,
+    };
+    let lib = library()?;
+
+    let tty = std::io::stderr().is_terminal();
+    let tally = Mutex::new((0usize, 0usize, 0usize));
+    let start = Instant::now();
+    eprintln!(
+        "bench: {} scene(s), retriever {}, {} job(s){} -> {}",
+        cfg.scenes.len(),
+        cfg.retriever.name(),
+        cfg.jobs,
+        cfg.shard.map_or(String::new(), |s| format!(", shard {s}")),
+        cfg.out.display()
+    );
+    let progress = |done: usize, total: usize, r: &EpisodeRecord| {
+        let Ok(mut t) = tally.lock() else { return };
+        t.0 += usize::from(r.retrieval_top1);
+        t.1 += usize::from(r.end_to_end_success);
+        t.2 += 1;
+        let rate = t.2 as f64 / start.elapsed().as_secs_f64().max(1e-9);
+        let mut err = std::io::stderr();
+        if tty {
+            let left = (total - done) as f64 / rate.max(1e-9);
+            let _ = write!(
+                err,
+                "\r[{done}/{total}] top-1 {} end-to-end {} | {rate:.2} episodes/s, {left:.0} s left   ",
+                pct(t.0 as f64 / t.2 as f64),
+                pct(t.1 as f64 / t.2 as f64),
+            );
+            if done == total {
+                let _ = writeln!(err);
+            }
+        }
+    };
+    let out = bench::run(&cfg, &lib, &progress).map_err(bench_error)?;
+    let _ = t0;
+    let n = out.records.len().max(1) as f64;
+    let top1 = out.records.iter().filter(|r| r.retrieval_top1).count() as f64 / n;
+    let e2e = out.records.iter().filter(|r| r.end_to_end_success).count() as f64 / n;
+    let json = serde_json::json!({
+        "episodes": out.records.len(),
+        "retrieval_top1": top1,
+        "end_to_end_success": e2e,
+        "out": cfg.out.display().to_string(),
+    });
+    Ok(Outcome::ok(
+        json,
+        format!(
+            "{} episodes: top-1 {}, end-to-end {}\n",
+            out.records.len(),
+            pct(top1),
+            pct(e2e)
+        ),
+    ))
+}
+
+/// Runs `merge`.
+pub fn merge(dirs: &[PathBuf], out: &std::path::Path) -> Result<Outcome, CliError> {
+    let _ = (dirs, out);
+    Err(CliError::internal(anyhow!("merge: not yet")))
+}
