@@ -5,9 +5,18 @@
 //! (`summary.json`, `summary.md`, `report.html`) and shards.
 
 mod error;
+mod markdown;
+mod metrics;
 mod policy;
 mod record;
+mod report;
 
 pub use error::BenchError;
+pub use markdown::summary_markdown;
+pub use metrics::{
+    GraspClassStats, GroupStats, RunInfo, StageTiming, Summary, TimingSummary, summarize,
+    wilson_interval,
+};
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
 pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
+pub use report::{write_atomic, write_report_html, write_summary_files};

@@ -1,0 +1,281 @@
+//! `summary.md`: a run's summary as Markdown tables whose columns are padded, so the same
+//! text reads well in a terminal (`handme bench` prints it at the end, ≤ 100 columns for
+//! usual names) and renders as Markdown.
+
+use std::fmt::Write as _;
+
+use super::metrics::{GroupStats, StageTiming, Summary};
+
+/// Column alignment.
+#[derive(Clone, Copy)]
+enum Align {
+    Left,
+    Right,
+}
+
+/// A Markdown table padded to its column widths.
+fn table(header: &[&str], align: &[Align], rows: &[Vec<String>]) -> String {
+    let cols = header.len();
+    let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count().max(3)).collect();
+    for row in rows {
+        for (w, cell) in widths.iter_mut().zip(row) {
+            *w = (*w).max(cell.chars().count());
+        }
+    }
+    let pad = |s: &str, w: usize, a: Align| {
+        let n = w.saturating_sub(s.chars().count());
+        match a {
+            Align::Left => format!("{s}{}", " ".repeat(n)),
+            Align::Right => format!("{}{s}", " ".repeat(n)),
+        }
+    };
+    let line = |cells: Vec<String>| format!("| {} |\n", cells.join(" | "));
+    let mut out = line(
+        (0..cols)
+            .map(|i| pad(header[i], widths[i], align[i]))
+            .collect(),
+    );
+    out.push_str(&line(
+        (0..cols)
+            .map(|i| match align[i] {
+                Align::Left => format!(":{}", "-".repeat(widths[i] - 1)),
+                Align::Right => format!("{}:", "-".repeat(widths[i] - 1)),
+            })
+            .collect(),
+    ));
+    for row in rows {
+        out.push_str(&line(
+            (0..cols)
+                .map(|i| pad(row.get(i).map_or("", String::as_str), widths[i], align[i]))
+                .collect(),
+        ));
+    }
+    out
+}
+
+/// `0.8` → `80.0%`.
+fn pct(x: f64) -> String {
+    format!("{:.1}%", 100.0 * x)
+}
+
+/// A rate with its interval in a compact cell: `80% (49-94)`; `-` over no trials.
+fn rate_cell(rate: f64, ci: [f64; 2], n: usize) -> String {
+    if n == 0 {
+        "-".to_string()
+    } else {
+        format!(
+            "{:.0}% ({:.0}-{:.0})",
+            100.0 * rate,
+            100.0 * ci[0],
+            100.0 * ci[1]
+        )
+    }
+}
+
+/// Seconds in a readable unit: `850 µs`, `12.3 ms`, `1.23 s`, `2.5 min`.
+pub(crate) fn duration(s: f64) -> String {
+    if !s.is_finite() || s <= 0.0 {
+        "0".to_string()
+    } else if s < 1e-3 {
+        format!("{:.0} µs", s * 1e6)
+    } else if s < 1.0 {
+        format!("{:.1} ms", s * 1e3)
+    } else if s < 120.0 {
+        format!("{s:.2} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+fn group_rows(groups: &std::collections::BTreeMap<String, GroupStats>) -> Vec<Vec<String>> {
+    groups
+        .iter()
+        .map(|(k, g)| {
+            vec![
+                k.clone(),
+                g.episodes.to_string(),
+                rate_cell(g.retrieval_top1, g.retrieval_top1_ci95, g.episodes),
+                g.grasp_attempts.to_string(),
+                rate_cell(g.grasp_success, g.grasp_success_ci95, g.grasp_attempts),
+                rate_cell(g.end_to_end_success, g.end_to_end_success_ci95, g.episodes),
+            ]
+        })
+        .collect()
+}
+
+fn group_table(first: &str, groups: &std::collections::BTreeMap<String, GroupStats>) -> String {
+    use Align::{Left, Right};
+    table(
+        &[first, "episodes", "top-1", "grasps", "grasp", "end-to-end"],
+        &[Left, Right, Right, Right, Right, Right],
+        &group_rows(groups),
+    )
+}
+
+/// `summary.md`: the headline rates with 95% intervals, then breakdowns by verb, class and
+/// scene, failure reasons and stage times. Also the table `handme bench` prints at the end.
+pub fn summary_markdown(s: &Summary) -> String {
+    use Align::{Left, Right};
+    let mut md = String::new();
+    let _ = writeln!(md, "# handme bench: {}\n", s.out);
+    let _ = writeln!(
+        md,
+        "retriever `{}`, grasper `{}`, seed {}: {} episodes in {} ({:.2} episodes/s)\n",
+        s.retriever,
+        s.grasper,
+        s.seed,
+        s.episodes,
+        duration(s.timing.wall_s),
+        s.episodes_per_s
+    );
+
+    let headline = |name: &str, k: usize, n: usize, rate: f64, ci: [f64; 2]| {
+        vec![
+            name.to_string(),
+            if n == 0 { "-".to_string() } else { pct(rate) },
+            format!("{} - {}", pct(ci[0]), pct(ci[1])),
+            format!("{k}/{n}"),
+        ]
+    };
+    let rows = vec![
+        headline(
+            "retrieval top-1",
+            s.retrieval_correct,
+            s.episodes,
+            s.retrieval_top1,
+            s.retrieval_top1_ci95,
+        ),
+        headline(
+            "retrieval top-2",
+            s.retrieval_top2_correct,
+            s.episodes,
+            s.retrieval_top2,
+            s.retrieval_top2_ci95,
+        ),
+        headline(
+            "grasp success",
+            s.grasp_successes,
+            s.grasp_attempts,
+            s.grasp_success,
+            s.grasp_success_ci95,
+        ),
+        headline(
+            "end-to-end success",
+            s.end_to_end_successes,
+            s.episodes,
+            s.end_to_end_success,
+            s.end_to_end_success_ci95,
+        ),
+    ];
+    md.push_str(&table(
+        &["metric", "rate", "95% interval", "n"],
+        &[Left, Right, Right, Right],
+        &rows,
+    ));
+    md.push_str(
+        "\nGrasp success is over attempted grasps; the other rates are over all episodes.\n",
+    );
+    md.push_str("Breakdown cells: rate (95% interval), in percent.\n");
+
+    md.push_str("\n## By verb\n\n");
+    md.push_str(&group_table("verb", &s.by_verb));
+    md.push_str("\n## By class of the right object\n\n");
+    md.push_str(&group_table("class", &s.by_class));
+
+    if !s.grasp_by_class.is_empty() {
+        md.push_str("\n## Grasps by class of the grasped object\n\n");
+        let rows: Vec<Vec<String>> = s
+            .grasp_by_class
+            .iter()
+            .map(|(k, g)| {
+                let fails: Vec<String> =
+                    g.failures.iter().map(|(r, n)| format!("{r} {n}")).collect();
+                vec![
+                    k.clone(),
+                    g.attempts.to_string(),
+                    rate_cell(g.grasp_success, g.grasp_success_ci95, g.attempts),
+                    fails.join(", "),
+                ]
+            })
+            .collect();
+        md.push_str(&table(
+            &["class", "grasps", "success", "failures"],
+            &[Left, Right, Right, Left],
+            &rows,
+        ));
+    }
+
+    if s.by_scene.len() > 1 {
+        md.push_str("\n## By scene\n\n");
+        md.push_str(&group_table("scene", &s.by_scene));
+    }
+
+    md.push_str("\n## Failure reasons\n\n");
+    if s.failures.is_empty() {
+        md.push_str("No failures.\n");
+    } else {
+        let rows: Vec<Vec<String>> = s
+            .failures
+            .iter()
+            .map(|(r, n)| {
+                let share = *n as f64 / s.episodes.max(1) as f64;
+                vec![r.clone(), n.to_string(), pct(share)]
+            })
+            .collect();
+        md.push_str(&table(
+            &["reason", "episodes", "of episodes"],
+            &[Left, Right, Right],
+            &rows,
+        ));
+    }
+    if !s.grasp_failures.is_empty() {
+        md.push('\n');
+        let rows: Vec<Vec<String>> = s
+            .grasp_failures
+            .iter()
+            .map(|(r, n)| {
+                let share = *n as f64 / s.grasp_attempts.max(1) as f64;
+                vec![r.clone(), n.to_string(), pct(share)]
+            })
+            .collect();
+        md.push_str(&table(
+            &["grasp failure", "grasps", "of grasps"],
+            &[Left, Right, Right],
+            &rows,
+        ));
+    }
+
+    md.push_str("\n## Stage times (wall clock, per episode)\n\n");
+    let t = &s.timing;
+    let stage = |name: &str, st: &StageTiming| {
+        vec![
+            name.to_string(),
+            duration(st.median_s),
+            duration(st.p95_s),
+            duration(st.mean_s),
+            pct(st.share),
+        ]
+    };
+    let rows = vec![
+        stage("setup", &t.setup),
+        stage("render", &t.render),
+        stage("retrieve", &t.retrieve),
+        stage("plan", &t.plan),
+        stage("execute", &t.execute),
+        stage("total", &t.total),
+    ];
+    md.push_str(&table(
+        &["stage", "median", "p95", "mean", "share"],
+        &[Left, Right, Right, Right, Right],
+        &rows,
+    ));
+    let _ = writeln!(
+        md,
+        "\nSimulated {} in all; {:.2} simulated s per wall s of setup + execute.",
+        duration(t.sim_s_total),
+        t.sim_to_wall
+    );
+    md
+}
