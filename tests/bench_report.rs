@@ -490,6 +490,41 @@ fn markdown_has_headline_rows_and_fits_a_terminal() {
             "line over 100 columns: {line:?}"
         );
     }
+    // Long class names and many failure kinds still fit.
+    let mut many = records();
+    for (k, reason) in [
+        "collision",
+        "dropped",
+        "plan_failed",
+        "sim_unstable",
+        "no_grasp_candidate",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let mut r = many[4].clone();
+        r.index = 10 + k;
+        r.episode_id = format!("workshop/{:04}", r.index);
+        let g = r.grasp.as_mut().expect("grasp");
+        g.class_id = "phillips_screwdriver".to_string();
+        g.failure = Some(reason.to_string());
+        many.push(r);
+    }
+    let long = summary_markdown(&summarize(&many, &run_info()));
+    let row = long
+        .lines()
+        .find(|l| l.starts_with("| phillips_screwdriver "))
+        .expect("grasp row of the long class");
+    assert!(
+        row.contains(", +") && row.ends_with("more |"),
+        "not shortened: {row}"
+    );
+    for line in long.lines() {
+        assert!(
+            line.chars().count() <= 100,
+            "line over 100 columns: {line:?}"
+        );
+    }
     // The by-verb table has a row per verb.
     for verb in ["cut", "hammer", "pour"] {
         assert!(

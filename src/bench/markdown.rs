@@ -89,6 +89,36 @@ pub(crate) fn duration(s: f64) -> String {
     }
 }
 
+/// The most characters of the grasp-by-class failures cell, so the table fits 100 columns.
+const FAILURES_CELL_CHARS: usize = 44;
+
+/// `slipped 4, dropped 2, +3 more`: reasons by count (most first), as many as fit in
+/// `max_chars`, then how many were left out.
+fn failure_list(failures: &std::collections::BTreeMap<String, usize>, max_chars: usize) -> String {
+    let mut items: Vec<(&String, &usize)> = failures.iter().collect();
+    items.sort_by(|a, b| b.1.cmp(a.1).then_with(|| a.0.cmp(b.0)));
+    let mut out = String::new();
+    for (i, (reason, n)) in items.iter().enumerate() {
+        let item = format!("{reason} {n}");
+        let left = items.len() - i - 1;
+        let tail = if left > 0 {
+            format!(", +{left} more")
+        } else {
+            String::new()
+        };
+        let sep = if out.is_empty() { "" } else { ", " };
+        if out.chars().count() + sep.len() + item.chars().count() + tail.chars().count() > max_chars
+            && !out.is_empty()
+        {
+            let _ = write!(out, ", +{} more", items.len() - i);
+            return out;
+        }
+        out.push_str(sep);
+        out.push_str(&item);
+    }
+    out
+}
+
 fn group_rows(groups: &std::collections::BTreeMap<String, GroupStats>) -> Vec<Vec<String>> {
     groups
         .iter()
@@ -190,13 +220,11 @@ pub fn summary_markdown(s: &Summary) -> String {
             .grasp_by_class
             .iter()
             .map(|(k, g)| {
-                let fails: Vec<String> =
-                    g.failures.iter().map(|(r, n)| format!("{r} {n}")).collect();
                 vec![
                     k.clone(),
                     g.attempts.to_string(),
                     rate_cell(g.grasp_success, g.grasp_success_ci95, g.attempts),
-                    fails.join(", "),
+                    failure_list(&g.failures, FAILURES_CELL_CHARS),
                 ]
             })
             .collect();
