@@ -1,6 +1,7 @@
 //! The one integration-test binary: each stage has a module here.
 
 mod bench;
+mod bench_report;
 mod cli;
 mod common;
 mod grasp;

@@ -7,8 +7,11 @@
 mod builtin;
 mod episode;
 mod error;
+mod markdown;
+mod metrics;
 mod policy;
 mod record;
+mod report;
 mod runner;
 
 pub use builtin::{
@@ -19,10 +22,15 @@ pub use episode::{
     plan_scene_episodes, run_episode,
 };
 pub use error::BenchError;
+pub use markdown::summary_markdown;
+pub use metrics::{
+    GraspClassStats, GroupStats, RunInfo, StageTiming, Summary, TimingSummary, summarize,
+    wilson_interval,
+};
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
 pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
+pub use report::{write_atomic, write_report_html, write_summary_files};
 pub use runner::{
     BenchConfig, MANIFEST_FILE, Manifest, ManifestScene, ProgressFn, RESULTS_FILE, RunOutput,
     Shard, Suite, default_model_dir, default_suite, load_suite, read_results, results_text, run,
-    write_atomic,
 };

@@ -22,6 +22,7 @@ use super::episode::{EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_e
 use super::error::BenchError;
 use super::policy::Retriever;
 use super::record::EpisodeRecord;
+use super::report::write_atomic;
 
 /// The results file of a run folder.
 pub const RESULTS_FILE: &str = "results.jsonl";
@@ -346,17 +347,6 @@ pub fn read_results(path: &Path) -> Result<(Vec<EpisodeRecord>, u64), BenchError
     Ok((out, good_len))
 }
 
-/// Writes `text` to `path` through a temporary file in the same folder.
-pub fn write_atomic(path: &Path, text: &str) -> Result<(), BenchError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, text).map_err(|e| BenchError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| BenchError::io(path, e))
-}
-
 /// Records sorted by index, one JSON object per line.
 pub fn results_text(records: &[EpisodeRecord]) -> Result<String, BenchError> {
     let mut sorted: Vec<&EpisodeRecord> = records.iter().collect();
@@ -518,7 +508,7 @@ pub fn run(
     let kept = prepare_out(cfg, &suite.manifest)?;
     let manifest_text = serde_json::to_string_pretty(&suite.manifest)
         .map_err(|e| BenchError::Setup(e.to_string()))?;
-    write_atomic(&cfg.out.join(MANIFEST_FILE), &(manifest_text + "\n"))?;
+    write_atomic(&cfg.out.join(MANIFEST_FILE), (manifest_text + "\n").as_bytes())?;
 
     let mine: Vec<&EpisodeSpec> = suite
         .episodes
@@ -659,7 +649,7 @@ pub fn run(
         return Err(e);
     }
     let records: Vec<EpisodeRecord> = done.into_values().collect();
-    write_atomic(&results_path, &results_text(&records)?)?;
+    write_atomic(&results_path, results_text(&records)?.as_bytes())?;
     Ok(RunOutput {
         records,
         ran,
