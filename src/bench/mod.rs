@@ -5,9 +5,11 @@
 //! (`summary.json`, `summary.md`, `report.html`) and shards.
 
 mod error;
+mod external;
 mod policy;
 mod record;
 
 pub use error::BenchError;
+pub use external::{ExternalRetriever, PROTOCOL_VERSION};
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
 pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
