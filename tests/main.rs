@@ -1,5 +1,6 @@
 //! The one integration-test binary: each stage has a module here.
 
+mod bench_external;
 mod cli;
 mod common;
 mod grasp;

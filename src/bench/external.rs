@@ -522,8 +522,8 @@ fn quote(line: &str) -> String {
 /// what is wrong and quotes the line.
 fn parse_reply(line: &str, episode_id: &str, n: usize) -> Result<Reply, String> {
     let bad = |what: String| format!("{what}, in reply line {}", quote(line));
-    let value: Value = serde_json::from_str(line)
-        .map_err(|e| bad(format!("not a JSON value ({e})")))?;
+    let value: Value =
+        serde_json::from_str(line).map_err(|e| bad(format!("not a JSON value ({e})")))?;
     let Value::Object(map) = value else {
         return Err(bad(
             "expected a JSON object {\"episode_id\": ..., \"scores\": [...]}".into(),
@@ -585,9 +585,17 @@ mod tests {
 
     #[test]
     fn good_replies_parse() {
-        let r = parse_reply(r#"{"episode_id": "s/0001", "scores": [1, -2.5, 0.0]}"#, "s/0001", 3);
+        let r = parse_reply(
+            r#"{"episode_id": "s/0001", "scores": [1, -2.5, 0.0]}"#,
+            "s/0001",
+            3,
+        );
         assert_eq!(r, Ok(Reply::Scores(vec![1.0, -2.5, 0.0])));
-        let r = parse_reply(r#"{"episode_id":"s/0001","scores":[],"note":"x"}"#, "s/0001", 0);
+        let r = parse_reply(
+            r#"{"episode_id":"s/0001","scores":[],"note":"x"}"#,
+            "s/0001",
+            0,
+        );
         assert_eq!(r, Ok(Reply::Scores(vec![])));
         let r = parse_reply(r#"{"episode_id":"e","error":"no GPU"}"#, "e", 2);
         assert_eq!(r, Ok(Reply::Error("no GPU".into())));
@@ -601,15 +609,36 @@ mod tests {
             ("hello", "not a JSON value"),
             ("[1, 2]", "expected a JSON object"),
             (r#"{"scores": [1, 2]}"#, "no \"episode_id\""),
-            (r#"{"episode_id": "x/1", "scores": [1, 2]}"#, "expected \"e\""),
-            (r#"{"episode_id": 7, "scores": [1, 2]}"#, "expected the string"),
+            (
+                r#"{"episode_id": "x/1", "scores": [1, 2]}"#,
+                "expected \"e\"",
+            ),
+            (
+                r#"{"episode_id": 7, "scores": [1, 2]}"#,
+                "expected the string",
+            ),
             (r#"{"episode_id": "e"}"#, "no \"scores\""),
             (r#"{"episode_id": "e", "scores": 3}"#, "expected an array"),
-            (r#"{"episode_id": "e", "scores": [1]}"#, "1 scores for 2 candidates"),
-            (r#"{"episode_id": "e", "scores": [1, "2"]}"#, "scores[1] is \"2\""),
-            (r#"{"episode_id": "e", "scores": [1, null]}"#, "scores[1] is null"),
-            (r#"{"episode_id": "e", "scores": [1, NaN]}"#, "not a JSON value"),
-            (r#"{"episode_id": "e", "scores": [1, 1e999]}"#, "not a JSON value"),
+            (
+                r#"{"episode_id": "e", "scores": [1]}"#,
+                "1 scores for 2 candidates",
+            ),
+            (
+                r#"{"episode_id": "e", "scores": [1, "2"]}"#,
+                "scores[1] is \"2\"",
+            ),
+            (
+                r#"{"episode_id": "e", "scores": [1, null]}"#,
+                "scores[1] is null",
+            ),
+            (
+                r#"{"episode_id": "e", "scores": [1, NaN]}"#,
+                "not a JSON value",
+            ),
+            (
+                r#"{"episode_id": "e", "scores": [1, 1e999]}"#,
+                "not a JSON value",
+            ),
             (r#"{"episode_id": "e", "error": 5}"#, "\"error\" is 5"),
         ];
         for (line, want) in cases {
