@@ -103,8 +103,10 @@ fn simple(dir: &Path, episode_id: &str, n: usize) -> Observation {
     observation(episode_id, cands)
 }
 
-fn retriever(command: &str, timeout_s: f64) -> ExternalRetriever {
-    ExternalRetriever::new(command, timeout_s, None).unwrap()
+/// A retriever whose process appends its stderr to `dir/policy_stderr.log`.
+fn retriever(dir: &Path, command: &str, timeout_s: f64) -> ExternalRetriever {
+    let log = dir.join("policy_stderr.log");
+    ExternalRetriever::new(command, timeout_s, Some(log)).unwrap()
 }
 
 fn failed(result: Result<Vec<f64>, PolicyError>) -> String {
@@ -126,7 +128,7 @@ fn alive(pid: u32) -> bool {
 #[test]
 fn example_policy_scores_by_its_heuristic_for_every_png_filter() {
     let dir = temp_dir("example");
-    let mut policy = retriever(&python("examples/policy.py"), 10.0);
+    let mut policy = retriever(&dir, &python("examples/policy.py"), 10.0);
     let filters = [
         FilterType::NoFilter,
         FilterType::Sub,
@@ -183,7 +185,7 @@ fn example_policy_scores_by_its_heuristic_for_every_png_filter() {
 fn crash_fails_its_episode_and_the_restarted_process_serves_the_next() {
     let dir = temp_dir("crash");
     let obs = simple(&dir, "crash/0000", 2);
-    let mut crash = retriever(&fixture("crash.py"), 5.0);
+    let mut crash = retriever(&dir, &fixture("crash.py"), 5.0);
     for round in 1..=2 {
         let msg = failed(crash.score(&obs, &[false; 2]));
         assert!(
@@ -201,7 +203,7 @@ fn crash_fails_its_episode_and_the_restarted_process_serves_the_next() {
         good = python("examples/policy.py"),
         bad = fixture("crash.py"),
     );
-    let mut policy = retriever(&command, 5.0);
+    let mut policy = retriever(&dir, &command, 5.0);
     failed(policy.score(&obs, &[false; 2]));
     let scores = policy
         .score(&observation("crash/0001", obs.candidates.clone()), &[])
@@ -215,7 +217,7 @@ fn crash_fails_its_episode_and_the_restarted_process_serves_the_next() {
 fn hang_times_out_and_the_process_is_killed() {
     let dir = temp_dir("hang");
     let obs = simple(&dir, "hang/0000", 1);
-    let mut policy = retriever(&fixture("hang.py"), 1.5);
+    let mut policy = retriever(&dir, &fixture("hang.py"), 1.5);
     // Start it with a first request; time the whole call.
     let start = Instant::now();
     let result = policy.score(&obs, &[false]);
@@ -237,7 +239,7 @@ fn hang_times_out_and_the_process_is_killed() {
 fn garbage_and_wrong_counts_are_policy_errors() {
     let dir = temp_dir("garbage");
     let obs = simple(&dir, "bad/0000", 2);
-    let mut garbage = retriever(&fixture("garbage.py"), 5.0);
+    let mut garbage = retriever(&dir, &fixture("garbage.py"), 5.0);
     let msg = failed(garbage.score(&obs, &[false; 2]));
     assert!(
         msg.contains("not a JSON value") && msg.contains("this is not JSON {"),
@@ -248,7 +250,7 @@ fn garbage_and_wrong_counts_are_policy_errors() {
     failed(garbage.score(&obs, &[false; 2]));
     assert_eq!(garbage.restarts(), 1);
 
-    let mut wrong = retriever(&fixture("wrong_count.py"), 5.0);
+    let mut wrong = retriever(&dir, &fixture("wrong_count.py"), 5.0);
     let msg = failed(wrong.score(&obs, &[false; 2]));
     assert!(msg.contains("3 scores for 2 candidates"), "{msg}");
     std::fs::remove_dir_all(&dir).ok();
@@ -257,7 +259,7 @@ fn garbage_and_wrong_counts_are_policy_errors() {
 #[test]
 fn flaky_policy_fails_only_the_episode_it_crashes_on() {
     let dir = temp_dir("flaky");
-    let mut policy = retriever(&fixture("flaky.py"), 5.0);
+    let mut policy = retriever(&dir, &fixture("flaky.py"), 5.0);
     let mut outcomes = Vec::new();
     for i in 0..4 {
         let obs = simple(&dir, &format!("flaky/{i:04}"), 3);
@@ -282,9 +284,11 @@ fn flaky_policy_fails_only_the_episode_it_crashes_on() {
 fn missing_command_is_a_policy_error() {
     let dir = temp_dir("missing");
     let obs = simple(&dir, "missing/0000", 1);
-    let mut policy = retriever("handme-no-such-policy-command --flag", 5.0);
+    let mut policy = retriever(&dir, "handme-no-such-policy-command --flag", 5.0);
     let msg = failed(policy.score(&obs, &[false]));
     assert!(msg.contains("127"), "{msg}");
+    let log = std::fs::read_to_string(dir.join("policy_stderr.log")).unwrap();
+    assert!(log.contains("handme-no-such-policy-command"), "{log}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -321,7 +325,7 @@ fn drop_stops_the_whole_process_group_within_about_a_second() {
     let dir = temp_dir("drop");
     // The shell outlives the policy (sleep), so closing stdin alone does not end it.
     let command = format!("{}; sleep 30", python("examples/policy.py"));
-    let mut policy = retriever(&command, 10.0);
+    let mut policy = retriever(&dir, &command, 10.0);
     let obs = simple(&dir, "drop/0000", 1);
     assert_eq!(policy.score(&obs, &[false]).unwrap(), vec![0.0]);
     let pid = policy.pid().unwrap();

@@ -95,8 +95,9 @@ impl ExternalRetriever {
         self.timeout_s
     }
 
-    /// How many times a process was started to replace one that was discarded after a
-    /// timeout, a crash or a bad reply (the first start is not a restart).
+    /// How many times a process was started (or a start was tried) to replace one that
+    /// was discarded after a timeout, a crash or a bad reply; the first start is not a
+    /// restart.
     pub fn restarts(&self) -> usize {
         self.starts.saturating_sub(1)
     }
