@@ -133,7 +133,9 @@ impl ExternalRetriever {
                 format!("exited ({s}: command not found?)")
             }
             Some(s) => format!("exited ({s})"),
-            None => "closed its output and was killed".into(),
+            None => {
+                "was killed (its output or input closed, but it did not exit within 1 s)".into()
+            }
         };
         let cause = cause.map(|c| format!("; {c}")).unwrap_or_default();
         PolicyError::Failed(format!(
