@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_report;
+mod bench_external;
 mod cli;
 mod common;
 mod grasp;

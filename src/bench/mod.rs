@@ -9,6 +9,7 @@ mod episode;
 mod error;
 mod markdown;
 mod metrics;
+mod external;
 mod policy;
 mod record;
 mod report;
@@ -27,10 +28,12 @@ pub use metrics::{
     GraspClassStats, GroupStats, RunInfo, StageTiming, Summary, TimingSummary, summarize,
     wilson_interval,
 };
+pub use external::{ExternalRetriever, PROTOCOL_VERSION};
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
 pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
 pub use report::{write_atomic, write_report_html, write_summary_files};
 pub use runner::{
-    BenchConfig, MANIFEST_FILE, Manifest, ManifestScene, ProgressFn, RESULTS_FILE, RunOutput,
-    Shard, Suite, default_model_dir, default_suite, load_suite, read_results, results_text, run,
+    BenchConfig, MANIFEST_FILE, Manifest, ManifestScene, POLICY_LOG_FILE, ProgressFn, RESULTS_FILE,
+    RunOutput, Shard, Suite, default_model_dir, default_suite, load_suite, merge, read_results,
+    results_text, run,
 };

@@ -87,6 +87,11 @@ pub trait Retriever: Send {
     /// `truth[i]` says whether candidate `i` affords the command's verb: only the `oracle`
     /// retriever may read it.
     fn score(&mut self, obs: &Observation, truth: &[bool]) -> Result<Vec<f64>, PolicyError>;
+
+    /// How many times the retriever had to restart (external processes); 0 for others.
+    fn restarts(&self) -> usize {
+        0
+    }
 }
 
 /// Grasps the chosen object in the settled world.

@@ -20,14 +20,20 @@ use super::builtin::{
 };
 use super::episode::{EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes, run_episode};
 use super::error::BenchError;
+use super::external::ExternalRetriever;
+use super::metrics::{RunInfo, Summary, summarize};
 use super::policy::Retriever;
 use super::record::EpisodeRecord;
-use super::report::write_atomic;
+use super::report::{write_atomic, write_summary_files};
 
 /// The results file of a run folder.
 pub const RESULTS_FILE: &str = "results.jsonl";
 /// The run's resolved configuration, written when it starts.
 pub const MANIFEST_FILE: &str = "run.json";
+/// Where external policies' stderr goes, in the run folder.
+pub const POLICY_LOG_FILE: &str = "policy_stderr.log";
+/// Wall seconds spent on the run folder so far (all calls of a resumed run).
+const WALL_FILE: &str = ".wall_s";
 
 /// One shard of a run: `index` of `count`, 1-based (`--shard 2/3`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -375,6 +381,8 @@ pub struct RunOutput {
     pub adapter: String,
     /// Restarts of external policy processes.
     pub policy_restarts: usize,
+    /// The summary written to `summary.json`.
+    pub summary: Summary,
 }
 
 /// Progress after each episode: done, total, the record.
@@ -389,11 +397,12 @@ fn make_retriever(
         RetrieverSpec::Random => Box::new(RandomRetriever::new(cfg.seed)),
         RetrieverSpec::Oracle => Box::new(OracleRetriever),
         RetrieverSpec::External { command } => {
-            let _ = (command, worker);
-            return Err(BenchError::Policy {
-                policy: cfg.retriever.name(),
-                message: "external policies are not wired in yet".into(),
-            });
+            let _ = worker;
+            Box::new(ExternalRetriever::new(
+                command,
+                cfg.policy_timeout_s,
+                Some(cfg.out.join(POLICY_LOG_FILE)),
+            )?)
         }
     })
 }
@@ -465,6 +474,8 @@ fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeReco
             "summary.json",
             "summary.md",
             "report.html",
+            POLICY_LOG_FILE,
+            WALL_FILE,
         ] {
             let p = out.join(f);
             if p.exists() {
@@ -536,6 +547,13 @@ pub fn run(
     };
     let keep_frames = cfg.keep_frames || matches!(cfg.retriever, RetrieverSpec::External { .. });
 
+    let wall_path = cfg.out.join(WALL_FILE);
+    let wall_before: f64 = std::fs::read_to_string(&wall_path)
+        .ok()
+        .and_then(|t| t.trim().parse().ok())
+        .filter(|w: &f64| w.is_finite() && *w >= 0.0)
+        .unwrap_or(0.0);
+    let restarts = AtomicUsize::new(0);
     let results_path = cfg.out.join(RESULTS_FILE);
     let mut file = std::fs::OpenOptions::new()
         .create(true)
@@ -551,7 +569,7 @@ pub fn run(
     std::thread::scope(|s| {
         for worker in 0..jobs {
             let tx = tx.clone();
-            let (todo, next, suite) = (&todo, &next, &suite);
+            let (todo, next, suite, restarts) = (&todo, &next, &suite, &restarts);
             s.spawn(move || {
                 let result = (|| -> Result<(), BenchError> {
                     if next.load(Ordering::SeqCst) >= todo.len() {
@@ -604,6 +622,7 @@ pub fn run(
                             break;
                         }
                     }
+                    restarts.fetch_add(retriever.restarts(), Ordering::SeqCst);
                     Ok(())
                 })();
                 if let Err(e) = result {
@@ -634,6 +653,10 @@ pub fn run(
                         continue;
                     }
                     ran += 1;
+                    let _ = std::fs::write(
+                        &wall_path,
+                        format!("{}\n", wall_before + t0.elapsed().as_secs_f64()),
+                    );
                     progress(done.len() + 1, total, &rec);
                     done.insert(rec.index, rec);
                 }
@@ -650,12 +673,240 @@ pub fn run(
     }
     let records: Vec<EpisodeRecord> = done.into_values().collect();
     write_atomic(&results_path, results_text(&records)?.as_bytes())?;
+    let wall_s = wall_before + t0.elapsed().as_secs_f64();
+    let _ = std::fs::write(&wall_path, format!("{wall_s}\n"));
+    let policy_restarts = restarts.load(Ordering::SeqCst);
+    let environment = environment(&adapter, cfg.jobs, cfg.shard, ran, policy_restarts);
+    let info = run_info(cfg.out.display().to_string(), wall_s, environment, &suite.manifest)?;
+    let summary = summarize(&records, &info);
+    write_summary_files(&cfg.out, &summary, &records)?;
     Ok(RunOutput {
         records,
         ran,
-        wall_s: t0.elapsed().as_secs_f64(),
+        wall_s,
         manifest: suite.manifest,
         adapter,
-        policy_restarts: 0,
+        policy_restarts,
+        summary,
     })
+}
+
+/// The [`RunInfo`] of a run: its configuration is the unsharded manifest (so shards and
+/// one whole run summarise alike).
+fn run_info(
+    out: String,
+    wall_s: f64,
+    environment: serde_json::Value,
+    manifest: &Manifest,
+) -> Result<RunInfo, BenchError> {
+    Ok(RunInfo {
+        out,
+        wall_s,
+        environment,
+        config: serde_json::to_value(manifest.unsharded())
+            .map_err(|e| BenchError::Setup(e.to_string()))?,
+        retriever: manifest.retriever.clone(),
+        grasper: manifest.grasper.clone(),
+        seed: manifest.seed,
+    })
+}
+
+/// The first `model name` line of `/proc/cpuinfo` (empty elsewhere).
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_default()
+}
+
+/// The commit of the source tree handme was built from (`git rev-parse HEAD` in the crate
+/// folder; `unknown` without git), with `-dirty` when it has uncommitted changes.
+fn git_commit() -> String {
+    let dir = env!("CARGO_MANIFEST_DIR");
+    let run = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .current_dir(dir)
+            .stderr(std::process::Stdio::null())
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match run(&["rev-parse", "HEAD"]) {
+        Some(c) if !c.is_empty() => {
+            let dirty = run(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty { format!("{c}-dirty") } else { c }
+        }
+        _ => "unknown".into(),
+    }
+}
+
+/// Where and how a run ran (not compared between runs).
+fn environment(
+    adapter: &str,
+    jobs: usize,
+    shard: Option<Shard>,
+    ran: usize,
+    policy_restarts: usize,
+) -> serde_json::Value {
+    serde_json::json!({
+        "handme_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": git_commit(),
+        "adapter": adapter,
+        "cpu": cpu_model(),
+        "cpu_threads": std::thread::available_parallelism().map_or(1, |n| n.get()),
+        "jobs": jobs,
+        "os": std::env::consts::OS,
+        "arch": std::env::consts::ARCH,
+        "profile": if cfg!(debug_assertions) { "debug" } else { "release" },
+        "shard": shard.map(|s| s.to_string()),
+        "episodes_this_call": ran,
+        "policy_restarts": policy_restarts,
+    })
+}
+
+/// Merges the run folders of shards of one run into `out`: checks that they are shards of
+/// the same run (same manifest but for the shard, distinct shards, all of them), that every
+/// episode is there exactly once, copies the episodes' files and writes the results and the
+/// summary, which equal those of one unsharded run (timing apart). Wall time is the sum of
+/// the shards' (the time one machine would have needed).
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summary), BenchError> {
+    if dirs.is_empty() {
+        return Err(BenchError::InvalidArgument {
+            field: "DIR".into(),
+            value: String::new(),
+            expected: "at least one shard run folder".into(),
+        });
+    }
+    let mut base: Option<(PathBuf, Manifest)> = None;
+    let mut shards: BTreeMap<usize, PathBuf> = BTreeMap::new();
+    let mut records: BTreeMap<usize, EpisodeRecord> = BTreeMap::new();
+    let mut wall_s = 0.0;
+    let mut adapter = String::new();
+    for d in dirs {
+        if std::fs::canonicalize(d).ok() == std::fs::canonicalize(out).ok() {
+            return Err(BenchError::InvalidArgument {
+                field: "--out".into(),
+                value: out.display().to_string(),
+                expected: "a folder other than the shards'".into(),
+            });
+        }
+        let m = Manifest::load(d)?;
+        let n = m.shard.map_or(1, |s| s.count);
+        let i = m.shard.map_or(1, |s| s.index);
+        match &base {
+            None => base = Some((d.clone(), m.clone())),
+            Some((d0, m0)) => {
+                if m0.unsharded() != m.unsharded() || m0.shard.map(|s| s.count) != m.shard.map(|s| s.count) {
+                    return Err(BenchError::InvalidArgument {
+                        field: "DIR".into(),
+                        value: d.display().to_string(),
+                        expected: format!(
+                            "a shard of the same run as {} (same scenes, seed, retriever,                              settings and shard count)",
+                            d0.display()
+                        ),
+                    });
+                }
+            }
+        }
+        if let Some(prev) = shards.insert(i, d.clone()) {
+            return Err(BenchError::InvalidArgument {
+                field: "DIR".into(),
+                value: d.display().to_string(),
+                expected: format!("each shard once; shard {i}/{n} is also {}", prev.display()),
+            });
+        }
+        let (recs, _) = read_results(&d.join(RESULTS_FILE))?;
+        for r in recs {
+            if m.shard.is_some_and(|s| !s.contains(r.index)) {
+                return Err(BenchError::Malformed {
+                    path: d.join(RESULTS_FILE),
+                    line: 0,
+                    message: format!("episode {} does not belong to this shard", r.episode_id),
+                });
+            }
+            records.insert(r.index, r);
+        }
+        if let Ok(text) = std::fs::read_to_string(d.join("summary.json"))
+            && let Ok(s) = serde_json::from_str::<Summary>(&text)
+        {
+            wall_s += s.timing.wall_s;
+            if adapter.is_empty() {
+                adapter = s.environment["adapter"].as_str().unwrap_or_default().to_string();
+            }
+        }
+    }
+    let Some((_, manifest)) = base else {
+        return Err(BenchError::Setup("no shard".into()));
+    };
+    let n = manifest.shard.map_or(1, |s| s.count);
+    let missing_shards: Vec<String> = (1..=n)
+        .filter(|i| !shards.contains_key(i))
+        .map(|i| format!("{i}/{n}"))
+        .collect();
+    if !missing_shards.is_empty() {
+        return Err(BenchError::InvalidArgument {
+            field: "DIR".into(),
+            value: format!("{} folder(s)", dirs.len()),
+            expected: format!("all {n} shards; missing {}", missing_shards.join(", ")),
+        });
+    }
+    let missing: Vec<usize> = (0..manifest.total_episodes)
+        .filter(|i| !records.contains_key(i))
+        .collect();
+    if !missing.is_empty() {
+        return Err(BenchError::InvalidArgument {
+            field: "DIR".into(),
+            value: format!("{} folder(s)", dirs.len()),
+            expected: format!(
+                "every episode of the run; {} are missing (indices {:?}...): finish the shards \
+                 with --resume first",
+                missing.len(),
+                &missing[..missing.len().min(5)]
+            ),
+        });
+    }
+    std::fs::create_dir_all(out).map_err(|e| BenchError::io(out, e))?;
+    // The episodes' files (crops, frames), so that the merged report shows them.
+    for (i, d) in &shards {
+        let _ = i;
+        copy_tree(&d.join("episodes"), &out.join("episodes"))?;
+    }
+    let records: Vec<EpisodeRecord> = records.into_values().collect();
+    let unsharded = manifest.unsharded();
+    let text = serde_json::to_string_pretty(&unsharded).map_err(|e| BenchError::Setup(e.to_string()))?;
+    write_atomic(&out.join(MANIFEST_FILE), (text + "\n").as_bytes())?;
+    write_atomic(&out.join(RESULTS_FILE), results_text(&records)?.as_bytes())?;
+    let mut env = environment(&adapter, 0, None, 0, 0);
+    env["merged_shards"] = serde_json::json!(n);
+    let info = run_info(out.display().to_string(), wall_s, env, &unsharded)?;
+    let summary = summarize(&records, &info);
+    write_summary_files(out, &summary, &records)?;
+    Ok((records, summary))
+}
+
+/// Copies the files under `from` into `to` (folders created; files replaced).
+fn copy_tree(from: &Path, to: &Path) -> Result<(), BenchError> {
+    if !from.is_dir() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(to).map_err(|e| BenchError::io(to, e))?;
+    for entry in std::fs::read_dir(from).map_err(|e| BenchError::io(from, e))? {
+        let entry = entry.map_err(|e| BenchError::io(from, e))?;
+        let p = entry.path();
+        let q = to.join(entry.file_name());
+        if p.is_dir() {
+            copy_tree(&p, &q)?;
+        } else {
+            std::fs::copy(&p, &q).map_err(|e| BenchError::io(&q, e))?;
+        }
+    }
+    Ok(())
 }
