@@ -92,12 +92,7 @@ const RECORD_FIELDS: &[&str] = &[
 fn an_embedding_episode_completes_with_every_field() {
     let out = tmp_dir("e2e");
     let model = bench::default_model_dir();
-    let cfg = config(
-        &out,
-        RetrieverSpec::Embedding { model_dir: model },
-        1,
-        1,
-    );
+    let cfg = config(&out, RetrieverSpec::Embedding { model_dir: model }, 1, 1);
     let res = run(&cfg);
     assert_eq!(res.records.len(), 1);
     let text = std::fs::read_to_string(out.join(bench::RESULTS_FILE)).unwrap();
@@ -144,8 +139,7 @@ fn same_seed_same_results_with_one_or_two_jobs() {
     assert_eq!(ra.len(), 3);
     assert_eq!(ra, rb);
     // Crops are the same bytes too.
-    let rec: EpisodeRecord = serde_json::from_value(ra[0].clone()).unwrap();
-    let crop = rec.candidates[0].crop.clone().unwrap();
+    let crop = ra[0]["candidates"][0]["crop"].as_str().unwrap().to_string();
     assert_eq!(
         std::fs::read(a.join(&crop)).unwrap(),
         std::fs::read(b.join(&crop)).unwrap()
@@ -200,7 +194,10 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     let _ = child.kill();
     let _ = child.wait();
     let before = untimed(&results).len();
-    assert!(before < 3, "the run was killed before it finished ({before} lines)");
+    assert!(
+        before < 3,
+        "the run was killed before it finished ({before} lines)"
+    );
     // An interruption in the middle of a line: the partial line must not count.
     {
         use std::io::Write;
@@ -221,7 +218,7 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     );
     // Resuming with other settings is refused.
     let mut other: Vec<&str> = resume.clone();
-    other[6] = "8";
+    other[5] = "8";
     let (code, _, stderr) = handme(&other);
     assert_eq!(code, 1);
     assert!(stderr.contains("seed"), "{stderr}");
@@ -231,7 +228,9 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
 
 #[test]
 fn shards_are_a_partition_of_the_episodes() {
-    let shards: Vec<Shard> = (1..=3).map(|i| Shard::parse(&format!("{i}/3")).unwrap()).collect();
+    let shards: Vec<Shard> = (1..=3)
+        .map(|i| Shard::parse(&format!("{i}/3")).unwrap())
+        .collect();
     for i in 0..20 {
         assert_eq!(shards.iter().filter(|s| s.contains(i)).count(), 1);
     }
@@ -246,12 +245,27 @@ fn bad_flags_and_scene_paths_exit_1_with_clear_errors() {
     let out_s = out.to_string_lossy().to_string();
     let scene = small_scene().to_string_lossy().to_string();
     let cases: &[(&[&str], &str)] = &[
-        (&["bench", "no/such/scene.toml", "--out", &out_s], "no/such/scene.toml"),
-        (&["bench", &scene, "--retriever", "clever", "--out", &out_s], "--retriever"),
-        (&["bench", &scene, "--shard", "4/3", "--out", &out_s], "--shard"),
-        (&["bench", &scene, "--episodes", "0", "--out", &out_s], "--episodes"),
+        (
+            &["bench", "no/such/scene.toml", "--out", &out_s],
+            "no/such/scene.toml",
+        ),
+        (
+            &["bench", &scene, "--retriever", "clever", "--out", &out_s],
+            "--retriever",
+        ),
+        (
+            &["bench", &scene, "--shard", "4/3", "--out", &out_s],
+            "--shard",
+        ),
+        (
+            &["bench", &scene, "--episodes", "0", "--out", &out_s],
+            "--episodes",
+        ),
         (&["bench", &scene, "--jobs", "0", "--out", &out_s], "--jobs"),
-        (&["bench", &scene, "--episodes", "many", "--out", &out_s], "many"),
+        (
+            &["bench", &scene, "--episodes", "many", "--out", &out_s],
+            "many",
+        ),
         (
             &["bench", &scene, "--retriever", "external:", "--out", &out_s],
             "external",
@@ -273,5 +287,145 @@ fn bad_flags_and_scene_paths_exit_1_with_clear_errors() {
         assert_eq!(code, 1, "{stderr}");
         assert!(stderr.contains("out_of_range.toml"), "{stderr}");
     }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn merged_shards_equal_the_unsharded_run() {
+    let whole = tmp_dir("whole");
+    let w = run(&config(&whole, RetrieverSpec::Random, 3, 2));
+    let mut dirs = Vec::new();
+    for i in 1..=3 {
+        let d = tmp_dir(&format!("shard{i}"));
+        let mut cfg = config(&d, RetrieverSpec::Random, 3, 1);
+        cfg.shard = Some(Shard::parse(&format!("{i}/3")).unwrap());
+        let r = run(&cfg);
+        assert_eq!(r.records.len(), 1, "shard {i}/3 of 3 episodes");
+        dirs.push(d);
+    }
+    let merged = tmp_dir("merged");
+    // Missing a shard is refused.
+    let lib_err = bench::merge(&dirs[..2], &merged).unwrap_err().to_string();
+    assert!(lib_err.contains("3/3"), "{lib_err}");
+    let (_, summary) = bench::merge(&dirs, &merged).unwrap();
+    assert_eq!(
+        untimed(&merged.join(bench::RESULTS_FILE)),
+        untimed(&whole.join(bench::RESULTS_FILE))
+    );
+    let strip = |s: &bench::Summary| {
+        let mut v = serde_json::to_value(s).unwrap();
+        for k in ["timing", "episodes_per_s", "environment", "out"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    assert_eq!(strip(&summary), strip(&w.summary));
+    // The merged folder has the same files as a run, crops included.
+    for f in ["summary.json", "summary.md", "report.html", "run.json"] {
+        assert!(merged.join(f).is_file(), "{f} missing");
+    }
+    for r in &w.records {
+        for c in r.candidates.iter().filter_map(|c| c.crop.as_ref()) {
+            assert!(merged.join(c).is_file(), "{c} not copied");
+        }
+    }
+    for d in dirs.iter().chain([&whole, &merged]) {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+fn external(out: &Path, policy: &str, episodes: usize, timeout_s: f64) -> bench::RunOutput {
+    let mut cfg = config(
+        out,
+        RetrieverSpec::External {
+            command: format!("python3 {policy}"),
+        },
+        episodes,
+        1,
+    );
+    cfg.policy_timeout_s = timeout_s;
+    run(&cfg)
+}
+
+#[test]
+fn the_example_policy_runs_the_benchmark() {
+    let out = tmp_dir("example");
+    let policy = root().join("examples/policy.py");
+    let r = external(&out, &policy.to_string_lossy(), 2, 20.0);
+    assert_eq!(r.records.len(), 2);
+    for rec in &r.records {
+        assert!(rec.retriever.starts_with("external:"));
+        assert!(
+            !matches!(
+                rec.failure.as_deref(),
+                Some("policy_error" | "policy_timeout")
+            ),
+            "{:?}: {}",
+            rec.failure,
+            rec.failure_detail
+        );
+        assert!(
+            rec.candidates
+                .iter()
+                .filter(|c| c.visible)
+                .all(|c| c.score.is_some())
+        );
+        assert!(rec.grasp.is_some());
+    }
+    // External policies get the frames too.
+    assert!(out.join("episodes/small/0000/rgb.png").is_file());
+    assert!(out.join("episodes/small/0000/depth.png").is_file());
+    assert_eq!(r.policy_restarts, 0);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn broken_policies_fail_only_their_episodes_with_the_right_reason() {
+    let fixtures = root().join("tests/fixtures/policies");
+    for (policy, reason, timeout_s) in [
+        ("crash.py", "policy_error", 20.0),
+        ("garbage.py", "policy_error", 20.0),
+        ("hang.py", "policy_timeout", 1.5),
+    ] {
+        let out = tmp_dir(&format!("broken-{policy}"));
+        let r = external(&out, &fixtures.join(policy).to_string_lossy(), 2, timeout_s);
+        assert_eq!(r.records.len(), 2, "{policy}: the run went on");
+        for rec in &r.records {
+            assert_eq!(
+                rec.failure.as_deref(),
+                Some(reason),
+                "{policy}: {}",
+                rec.failure_detail
+            );
+            assert!(rec.grasp.is_none(), "{policy}: no grasp without a choice");
+            assert!(!rec.end_to_end_success);
+        }
+        assert!(
+            r.summary.failures.get(reason).copied() == Some(2),
+            "{policy}"
+        );
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+#[test]
+fn a_policy_that_crashes_on_one_episode_is_restarted_for_the_next() {
+    let out = tmp_dir("flaky");
+    let policy = root().join("tests/fixtures/policies/flaky.py");
+    let r = external(
+        &out,
+        &format!("{} small/0001", policy.to_string_lossy()),
+        3,
+        20.0,
+    );
+    let failures: Vec<Option<&str>> = r.records.iter().map(|r| r.failure.as_deref()).collect();
+    assert_eq!(failures[1], Some("policy_error"), "{failures:?}");
+    for k in [0, 2] {
+        assert_ne!(failures[k], Some("policy_error"), "{failures:?}");
+        // flaky.py scores c0 highest.
+        let first_visible = r.records[k].candidates.iter().find(|c| c.visible).unwrap();
+        assert_eq!(r.records[k].chosen.as_ref(), Some(&first_visible.name));
+    }
+    assert_eq!(r.policy_restarts, 1);
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -1,8 +1,8 @@
 //! The one integration-test binary: each stage has a module here.
 
 mod bench;
-mod bench_report;
 mod bench_external;
+mod bench_report;
 mod cli;
 mod common;
 mod grasp;

@@ -140,7 +140,8 @@ impl Retriever for RandomRetriever {
     }
 
     fn score(&mut self, obs: &Observation, _truth: &[bool]) -> Result<Vec<f64>, PolicyError> {
-        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(self.seed, 0x7a4d, fnv1a(&obs.episode_id)));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(derive_seed(self.seed, 0x7a4d, fnv1a(&obs.episode_id)));
         Ok(obs.candidates.iter().map(|_| rng.random::<f64>()).collect())
     }
 }

@@ -69,9 +69,7 @@ fn fits(lib: &ObjectLibrary, classes: &[&str], verb: &str, rule: Candidates) -> 
         .copied()
         .filter(|c| lib.get(c).is_ok_and(|k| k.verbs.iter().any(|v| v == verb)))
         .collect();
-    let graspable = pos
-        .iter()
-        .any(|c| lib.get(c).is_ok_and(|k| k.graspable));
+    let graspable = pos.iter().any(|c| lib.get(c).is_ok_and(|k| k.graspable));
     match rule {
         Candidates::ExactlyOne => pos.len() == 1 && graspable,
         Candidates::OneOrMore => graspable,
@@ -201,7 +199,10 @@ pub fn plan_scene_episodes(
             let mut pos: Vec<&str> = explicit
                 .iter()
                 .copied()
-                .filter(|c| lib.get(c).is_ok_and(|k| k.graspable && k.verbs.contains(&verb)))
+                .filter(|c| {
+                    lib.get(c)
+                        .is_ok_and(|k| k.graspable && k.verbs.contains(&verb))
+                })
                 .collect();
             pos.sort();
             positive = pos[rng.random_range(0..pos.len())].to_string();
@@ -373,26 +374,22 @@ pub fn run_episode(
     let scene = episode_scene(ctx.scene, spec);
 
     // Setup: the world, settled.
-    let (mut world, placed) = match World::from_scene(
-        &scene,
-        ctx.library,
-        spec.seed,
-        WorldConfig::default(),
-    ) {
-        Ok(w) => w,
-        Err(e) => {
-            timing.setup_s = t0.elapsed().as_secs_f64();
-            timing.total_s = timing.setup_s;
-            return Ok(failed_record(
-                spec,
-                &rname,
-                &gname,
-                "setup_failed",
-                e.to_string(),
-                timing,
-            ));
-        }
-    };
+    let (mut world, placed) =
+        match World::from_scene(&scene, ctx.library, spec.seed, WorldConfig::default()) {
+            Ok(w) => w,
+            Err(e) => {
+                timing.setup_s = t0.elapsed().as_secs_f64();
+                timing.total_s = timing.setup_s;
+                return Ok(failed_record(
+                    spec,
+                    &rname,
+                    &gname,
+                    "setup_failed",
+                    e.to_string(),
+                    timing,
+                ));
+            }
+        };
     let settle_sim_s = world.time_s();
     let mesh_mark = renderer.mesh_count();
     let meshes = SceneMeshes::upload(renderer, &scene, ctx.robot, &placed, &world);
@@ -461,9 +458,7 @@ pub fn run_episode(
             flagged_low_visibility: crop.is_none_or(|c| c.flagged_low_visibility),
             crop: None,
         };
-        if let Some((c, img, box_px)) =
-            crop.and_then(|c| Some((c, c.image.as_ref()?, c.box_px?)))
-        {
+        if let Some((c, img, box_px)) = crop.and_then(|c| Some((c, c.image.as_ref()?, c.box_px?))) {
             let k = candidates.len();
             let rel = rel_dir.join(format!("c{k}.png"));
             let path = ctx.run_dir.join(&rel);

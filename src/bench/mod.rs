@@ -7,9 +7,9 @@
 mod builtin;
 mod episode;
 mod error;
+mod external;
 mod markdown;
 mod metrics;
-mod external;
 mod policy;
 mod record;
 mod report;
@@ -19,16 +19,16 @@ pub use builtin::{
     EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
 };
 pub use episode::{
-    EpisodeContext, EpisodeSpec, episode_dir, episode_scene, load_scene_robot,
-    plan_scene_episodes, run_episode,
+    EpisodeContext, EpisodeSpec, episode_dir, episode_scene, load_scene_robot, plan_scene_episodes,
+    run_episode,
 };
 pub use error::BenchError;
+pub use external::{ExternalRetriever, PROTOCOL_VERSION};
 pub use markdown::summary_markdown;
 pub use metrics::{
     GraspClassStats, GroupStats, RunInfo, StageTiming, Summary, TimingSummary, summarize,
     wilson_interval,
 };
-pub use external::{ExternalRetriever, PROTOCOL_VERSION};
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
 pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
 pub use report::{write_atomic, write_report_html, write_summary_files};

@@ -18,7 +18,9 @@ use crate::scene::{Scene, load_scene};
 use super::builtin::{
     EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
 };
-use super::episode::{EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes, run_episode};
+use super::episode::{
+    EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes, run_episode,
+};
 use super::error::BenchError;
 use super::external::ExternalRetriever;
 use super::metrics::{RunInfo, Summary, summarize};
@@ -388,10 +390,7 @@ pub struct RunOutput {
 /// Progress after each episode: done, total, the record.
 pub type ProgressFn<'a> = dyn Fn(usize, usize, &EpisodeRecord) + Sync + 'a;
 
-fn make_retriever(
-    cfg: &BenchConfig,
-    worker: usize,
-) -> Result<Box<dyn Retriever>, BenchError> {
+fn make_retriever(cfg: &BenchConfig, worker: usize) -> Result<Box<dyn Retriever>, BenchError> {
     Ok(match &cfg.retriever {
         RetrieverSpec::Embedding { model_dir } => Box::new(EmbeddingRetriever::load(model_dir)?),
         RetrieverSpec::Random => Box::new(RandomRetriever::new(cfg.seed)),
@@ -451,7 +450,8 @@ fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeReco
             .write(true)
             .open(&results)
             .map_err(|e| BenchError::io(&results, e))?;
-        f.set_len(good_len).map_err(|e| BenchError::io(&results, e))?;
+        f.set_len(good_len)
+            .map_err(|e| BenchError::io(&results, e))?;
         return Ok(records);
     }
     if out.is_dir() {
@@ -519,7 +519,10 @@ pub fn run(
     let kept = prepare_out(cfg, &suite.manifest)?;
     let manifest_text = serde_json::to_string_pretty(&suite.manifest)
         .map_err(|e| BenchError::Setup(e.to_string()))?;
-    write_atomic(&cfg.out.join(MANIFEST_FILE), (manifest_text + "\n").as_bytes())?;
+    write_atomic(
+        &cfg.out.join(MANIFEST_FILE),
+        (manifest_text + "\n").as_bytes(),
+    )?;
 
     let mine: Vec<&EpisodeSpec> = suite
         .episodes
@@ -610,13 +613,8 @@ pub fn run(
                             crop,
                             keep_frames,
                         };
-                        let rec = run_episode(
-                            spec,
-                            &ctx,
-                            renderer,
-                            retriever.as_mut(),
-                            &mut grasper,
-                        )?;
+                        let rec =
+                            run_episode(spec, &ctx, renderer, retriever.as_mut(), &mut grasper)?;
                         let adapter = crate::render::adapter_summary(renderer.adapter_info());
                         if tx.send(Ok((rec, adapter))).is_err() {
                             break;
@@ -677,7 +675,12 @@ pub fn run(
     let _ = std::fs::write(&wall_path, format!("{wall_s}\n"));
     let policy_restarts = restarts.load(Ordering::SeqCst);
     let environment = environment(&adapter, cfg.jobs, cfg.shard, ran, policy_restarts);
-    let info = run_info(cfg.out.display().to_string(), wall_s, environment, &suite.manifest)?;
+    let info = run_info(
+        cfg.out.display().to_string(),
+        wall_s,
+        environment,
+        &suite.manifest,
+    )?;
     let summary = summarize(&records, &info);
     write_summary_files(&cfg.out, &summary, &records)?;
     Ok(RunOutput {
@@ -804,7 +807,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summar
         match &base {
             None => base = Some((d.clone(), m.clone())),
             Some((d0, m0)) => {
-                if m0.unsharded() != m.unsharded() || m0.shard.map(|s| s.count) != m.shard.map(|s| s.count) {
+                if m0.unsharded() != m.unsharded()
+                    || m0.shard.map(|s| s.count) != m.shard.map(|s| s.count)
+                {
                     return Err(BenchError::InvalidArgument {
                         field: "DIR".into(),
                         value: d.display().to_string(),
@@ -839,7 +844,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summar
         {
             wall_s += s.timing.wall_s;
             if adapter.is_empty() {
-                adapter = s.environment["adapter"].as_str().unwrap_or_default().to_string();
+                adapter = s.environment["adapter"]
+                    .as_str()
+                    .unwrap_or_default()
+                    .to_string();
             }
         }
     }
@@ -881,7 +889,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summar
     }
     let records: Vec<EpisodeRecord> = records.into_values().collect();
     let unsharded = manifest.unsharded();
-    let text = serde_json::to_string_pretty(&unsharded).map_err(|e| BenchError::Setup(e.to_string()))?;
+    let text =
+        serde_json::to_string_pretty(&unsharded).map_err(|e| BenchError::Setup(e.to_string()))?;
     write_atomic(&out.join(MANIFEST_FILE), (text + "\n").as_bytes())?;
     write_atomic(&out.join(RESULTS_FILE), results_text(&records)?.as_bytes())?;
     let mut env = environment(&adapter, 0, None, 0, 0);

@@ -69,9 +69,10 @@ fn shard(arg: &Option<String>) -> Result<Option<Shard>, CliError> {
         let Ok(n) = std::env::var("HANDME_SHARDS") else {
             return Ok(None);
         };
-        let idx: usize = i.trim().parse().map_err(|_| {
-            CliError::user(anyhow!("{var}={i:?}: expected a whole number"))
-        })?;
+        let idx: usize = i
+            .trim()
+            .parse()
+            .map_err(|_| CliError::user(anyhow!("{var}={i:?}: expected a whole number")))?;
         let text = format!("{}/{}", if zero_based { idx + 1 } else { idx }, n.trim());
         Shard::parse(&text)
             .map(Some)
@@ -178,28 +179,38 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
     };
     let out = bench::run(&cfg, &lib, &progress).map_err(bench_error)?;
     let _ = t0;
-    let n = out.records.len().max(1) as f64;
-    let top1 = out.records.iter().filter(|r| r.retrieval_top1).count() as f64 / n;
-    let e2e = out.records.iter().filter(|r| r.end_to_end_success).count() as f64 / n;
-    let json = serde_json::json!({
-        "episodes": out.records.len(),
-        "retrieval_top1": top1,
-        "end_to_end_success": e2e,
-        "out": cfg.out.display().to_string(),
-    });
-    Ok(Outcome::ok(
-        json,
-        format!(
-            "{} episodes: top-1 {}, end-to-end {}\n",
-            out.records.len(),
-            pct(top1),
-            pct(e2e)
-        ),
-    ))
+    if out.policy_restarts > 0 {
+        eprintln!(
+            "the external policy was restarted {} time(s); its stderr is in {}",
+            out.policy_restarts,
+            cfg.out.join(bench::POLICY_LOG_FILE).display()
+        );
+    }
+    summary_outcome(&out.summary, &cfg.out)
+}
+
+/// The summary as the command's result: JSON, or the table and where the files are.
+fn summary_outcome(summary: &bench::Summary, out: &std::path::Path) -> Result<Outcome, CliError> {
+    let json = serde_json::to_value(summary).map_err(CliError::internal)?;
+    let text = format!(
+        "{}\nresults: {}\nreport:  {}\n",
+        bench::summary_markdown(summary),
+        out.join(bench::RESULTS_FILE).display(),
+        out.join("report.html").display()
+    );
+    Ok(Outcome::ok(json, text))
 }
 
 /// Runs `merge`.
 pub fn merge(dirs: &[PathBuf], out: &std::path::Path) -> Result<Outcome, CliError> {
-    let _ = (dirs, out);
-    Err(CliError::internal(anyhow!("merge: not yet")))
+    for d in dirs {
+        if !d.is_dir() {
+            return Err(CliError::user(anyhow!(
+                "{}: no such run folder (expected the --out folder of a `handme bench --shard` run)",
+                d.display()
+            )));
+        }
+    }
+    let (_, summary) = bench::merge(dirs, out).map_err(bench_error)?;
+    summary_outcome(&summary, out)
 }
