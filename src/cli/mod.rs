@@ -58,6 +58,9 @@ enum Command {
         /// Rounds; the best is reported.
         #[arg(long, default_value_t = 3)]
         repeats: usize,
+        /// Whole benchmark episodes of the scene timed (one job; 0 skips them).
+        #[arg(long, default_value_t = 4)]
+        episodes: usize,
     },
     /// Show a robot's links, joints, limits and the flange/tool pose at home.
     Robot {
@@ -258,7 +261,8 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             steps,
             frames,
             repeats,
-        } => perf::run(scene, steps, frames, repeats),
+            episodes,
+        } => perf::run(scene, steps, frames, repeats, episodes),
         Command::Robot { urdf, scene } => robot::run(urdf, scene),
         Command::Grasp {
             scene,

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use serde_json::json;
 
 use handme::assets::ObjectLibrary;
+use handme::bench;
 use handme::render::{self, RenderConfig};
 use handme::scene;
 use handme::sim;
@@ -23,6 +24,7 @@ pub fn run(
     steps: usize,
     frames: u32,
     repeats: usize,
+    episodes: usize,
 ) -> Result<Outcome, CliError> {
     let path = scene_path.unwrap_or_else(reference_scene);
     let scene = scene::load_scene(&path).map_err(CliError::user)?;
@@ -54,6 +56,34 @@ pub fn run(
             obj.insert(k, v);
         }
     }
+    // Whole episodes of the scene (one job): episodes/s and the medians of the retriever
+    // (the bundled model) and of grasp planning.
+    let mut episode_text = String::new();
+    if episodes > 0 {
+        let out = std::env::temp_dir().join(format!("handme-perf-{}", std::process::id()));
+        let mut cfg = bench::BenchConfig::defaults(out.clone()).map_err(CliError::internal)?;
+        cfg.scenes = vec![path.clone()];
+        cfg.episodes_per_scene = Some(episodes);
+        cfg.jobs = 1;
+        let run = bench::run(&cfg, &lib, &|_, _, _| {});
+        let _ = std::fs::remove_dir_all(&out);
+        let run = run.map_err(CliError::internal)?;
+        let t = &run.summary.timing;
+        let retrieve_ms = t.retrieve.median_s * 1e3;
+        let plan_ms = t.plan.median_s * 1e3;
+        if let Some(obj) = json.as_object_mut() {
+            obj.insert("episodes".into(), json!(episodes));
+            obj.insert("episodes_per_s".into(), json!(t.episodes_per_s));
+            obj.insert("retrieve_ms".into(), json!(retrieve_ms));
+            obj.insert("plan_ms".into(), json!(plan_ms));
+            obj.insert("sim_to_wall".into(), json!(t.sim_to_wall));
+        }
+        episode_text = format!(
+            "episodes: {:.2} episodes/s (one job, {episodes} episodes), retrieve {:.1} ms, \
+             plan {:.1} ms (medians), simulated/wall {:.1}\n",
+            t.episodes_per_s, retrieve_ms, plan_ms, t.sim_to_wall
+        );
+    }
     let text = format!(
         "{}: physics {:.0} steps/s (best of {} rounds of {} steps; dt {:.5} s, {} substep(s))\n",
         path.display(),
@@ -70,6 +100,6 @@ pub fn run(
         render.triangles,
         render.crops_per_s,
         render.adapter
-    );
+    ) + &episode_text;
     Ok(Outcome::ok(json, text))
 }
