@@ -40,9 +40,9 @@
   </joint>
   <link name="gripper_finger_left">
     <inertial>
-      <origin xyz="0 0.008486486486486486 0.02594594594594595" rpy="0 0 0"/>
+      <origin xyz="0 0.00831578947368421 0.02605263157894737" rpy="0 0 0"/>
       <mass value="0.15"/>
-      <inertia ixx="3.17799e-05" ixy="0" ixz="0" iyy="3.486e-05" iyz="9.2038e-07" izz="9.01991e-06"/>
+      <inertia ixx="3.25636e-05" ixy="0" ixz="0" iyy="3.55548e-05" iyz="9.9723e-07" izz="9.10873e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0.01 0.025" rpy="0 0 0"/>
@@ -51,7 +51,7 @@
     </visual>
     <visual>
       <origin xyz="0 0.002 0.03" rpy="0 0 0"/>
-      <geometry><box size="0.022 0.004 0.035"/></geometry>
+      <geometry><box size="0.022 0.004 0.04"/></geometry>
       <material name="Black"/>
     </visual>
     <collision>
@@ -60,7 +60,7 @@
     </collision>
     <collision name="pad">
       <origin xyz="0 0.002 0.03" rpy="0 0 0"/>
-      <geometry><box size="0.022 0.004 0.035"/></geometry>
+      <geometry><box size="0.022 0.004 0.04"/></geometry>
     </collision>
   </link>
   <joint name="gripper_finger_right_joint" type="prismatic">
@@ -73,9 +73,9 @@
   </joint>
   <link name="gripper_finger_right">
     <inertial>
-      <origin xyz="0 0.008486486486486486 0.02594594594594595" rpy="0 0 0"/>
+      <origin xyz="0 0.00831578947368421 0.02605263157894737" rpy="0 0 0"/>
       <mass value="0.15"/>
-      <inertia ixx="3.17799e-05" ixy="0" ixz="0" iyy="3.486e-05" iyz="9.2038e-07" izz="9.01991e-06"/>
+      <inertia ixx="3.25636e-05" ixy="0" ixz="0" iyy="3.55548e-05" iyz="9.9723e-07" izz="9.10873e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0.01 0.025" rpy="0 0 0"/>
@@ -84,7 +84,7 @@
     </visual>
     <visual>
       <origin xyz="0 0.002 0.03" rpy="0 0 0"/>
-      <geometry><box size="0.022 0.004 0.035"/></geometry>
+      <geometry><box size="0.022 0.004 0.04"/></geometry>
       <material name="Black"/>
     </visual>
     <collision>
@@ -93,7 +93,7 @@
     </collision>
     <collision name="pad">
       <origin xyz="0 0.002 0.03" rpy="0 0 0"/>
-      <geometry><box size="0.022 0.004 0.035"/></geometry>
+      <geometry><box size="0.022 0.004 0.04"/></geometry>
     </collision>
   </link>
   <joint name="gripper_tcp_joint" type="fixed">

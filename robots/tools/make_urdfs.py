@@ -85,7 +85,7 @@ PALM_H = 0.08
 FINGER = [
     ("box", (0.022, 0.012, 0.05), (0, 0.010, 0.025), R0, DARK, True),
 ]
-PAD = ("box", (0.022, 0.004, 0.035), (0, 0.002, 0.03), R0, BLACK, True)
+PAD = ("box", (0.022, 0.004, 0.04), (0, 0.002, 0.03), R0, BLACK, True)  # pad z 0.01..0.05: flush with the fingertip
 GRIPPER_LINKS = {
     "gripper_base": (0.7, [
         ("cylinder", (0.0375, 0.012), (0, 0, 0.006), R0, DARK, True),

@@ -81,8 +81,16 @@ pub struct GraspConfig {
     pub min_force_cap_n: f64,
     /// Safety factor on the holding force.
     pub force_safety: f64,
-    /// Time given to the fingers to close (s).
+    /// Radius of the pads' contact patch assumed for the friction torque that keeps an
+    /// object grasped off its centre of mass from turning in the pads (m).
+    pub pad_patch_radius_m: f64,
+    /// Time given to the fingers to close (s), after they have been brought to the object.
     pub close_time_s: f64,
+    /// Speed at which the pad gap is narrowed down to the planned object width (m/s).
+    pub close_speed_m_s: f64,
+    /// The gap is first narrowed to the planned width less this (m), by position, before
+    /// the force-capped squeeze.
+    pub preclose_squeeze_m: f64,
     /// Fraction of the URDF velocity limits used in transit.
     pub velocity_scale: f64,
     /// Fraction used on the approach and the lift.
@@ -115,9 +123,12 @@ impl Default for GraspConfig {
             lift_m: 0.15,
             hold_s: 1.0,
             force_cap_n: 40.0,
-            min_force_cap_n: 12.0,
+            min_force_cap_n: 1.0,
             force_safety: 3.0,
+            pad_patch_radius_m: 0.01,
             close_time_s: 0.6,
+            close_speed_m_s: 0.2,
+            preclose_squeeze_m: 0.002,
             velocity_scale: 0.6,
             slow_velocity_scale: 0.25,
             acceleration_rad_s2: 3.0,
@@ -162,6 +173,10 @@ pub struct GraspOutcome {
     pub width_m: Option<f64>,
     /// Whether each finger touched the object at the end.
     pub finger_contacts: [bool; 2],
+    /// Width between the pads once the fingers had closed, before the lift (m).
+    pub closed_width_m: Option<f64>,
+    /// Whether each finger touched the object once the fingers had closed, before the lift.
+    pub contacts_after_close: [bool; 2],
     /// Largest joint tracking error during the execution (rad).
     pub tracking_error_max_rad: f64,
     /// RMS joint tracking error during the execution (rad).
@@ -306,6 +321,8 @@ pub fn grasp_object(
         approach: None,
         width_m: None,
         finger_contacts: [false; 2],
+        closed_width_m: None,
+        contacts_after_close: [false; 2],
         tracking_error_max_rad: 0.0,
         tracking_error_rms_rad: 0.0,
         knocked_off: Vec::new(),
@@ -355,27 +372,66 @@ pub fn grasp_object(
         .collect();
     let acc = vec![cfg.acceleration_rad_s2; arm.dof()];
     let mut tracker = Tracker::default();
-    let force_cap = world
-        .object_spec(target)
-        .map(|s| {
+    let force_cap = match (world.object_spec(target), world.object_pose(target)) {
+        (Some(s), Some(pose)) => {
             let mu = s.friction.min(world.config().pad_friction).max(0.05);
             let g = world.config().gravity_m_s2[2].abs();
-            (cfg.force_safety * s.mass_kg * g / (2.0 * mu))
+            // Off the centre of mass the weight also twists the object in the pads: the
+            // pads' friction torque (about mu N r, r the contact patch radius) must hold m g d.
+            let com = pose * Point3::from(s.com_m);
+            let tcp = plan.cand.world_from_tcp.translation.vector;
+            let d = (com.coords - tcp).xy().norm();
+            let lever = 1.0 + d / cfg.pad_patch_radius_m;
+            (cfg.force_safety * s.mass_kg * g * lever / (2.0 * mu))
                 .clamp(cfg.min_force_cap_n, cfg.force_cap_n)
-        })
-        .unwrap_or(cfg.force_cap_n);
+        }
+        _ => cfg.force_cap_n,
+    };
     let mut max_lowest = rest_low;
+    let mut closed_width = None;
+    let mut closed_contacts = [false; 2];
     let res = (|| -> Result<(), SimError> {
         let transit = Trajectory::stop_at_waypoints(&plan.transit, &vel, &acc);
         run(world, &transit, &mut tracker, 0.0, target, &mut max_lowest)?;
         let approach = Trajectory::through_samples(&plan.approach, &slow, &acc);
         run(world, &approach, &mut tracker, 0.2, target, &mut max_lowest)?;
-        world.close(force_cap)?;
         let q_grasp = plan.approach.last().cloned().unwrap_or_default();
         let zero = vec![0.0; q_grasp.len()];
         world.set_joint_targets(&q_grasp, Some(&zero))?;
+        // Bring the pads to the object at a bounded speed (a fast close tunnels through
+        // thin parts: in one step a finger would move farther than the few millimetres of
+        // pad that overlap a thin object), then squeeze with the force cap.
+        let dt = world.config().dt_s;
+        let stop_m = (plan.cand.width_m - cfg.preclose_squeeze_m).max(0.0);
+        let mut w = world.gripper_width().unwrap_or(stop_m);
+        while w > stop_m {
+            w = (w - cfg.close_speed_m_s * dt).max(stop_m);
+            world.open(w)?;
+            world.step()?;
+        }
+        world.close(force_cap)?;
         let n = (cfg.close_time_s / world.config().dt_s).ceil() as usize;
-        world.step_n(n)?;
+        if std::env::var("HANDME_TRACE").is_ok() {
+            for k in 0..n {
+                world.step()?;
+                if k % 12 == 0 {
+                    let p = world.object_pose(target).unwrap_or_default();
+                    eprintln!(
+                        "TRACE close t={:.3} width={:.4} obj z={:.4} tilt={:.3} low={:.4} contacts={:?}",
+                        k as f64 * world.config().dt_s,
+                        world.gripper_width().unwrap_or(0.0),
+                        p.translation.vector.z,
+                        (p.rotation * Vector3::z()).angle(&Vector3::z()),
+                        lowest_z(world, target) - world.table().top_height_m,
+                        finger_contacts(world, target)
+                    );
+                }
+            }
+        } else {
+            world.step_n(n)?;
+        }
+        closed_width = world.gripper_width();
+        closed_contacts = finger_contacts(world, target);
         let lift = Trajectory::through_samples(&plan.lift, &slow, &acc);
         run(
             world,
@@ -388,6 +444,8 @@ pub fn grasp_object(
         Ok(())
     })();
     out.exec_wall_s = t_exec.elapsed().as_secs_f64();
+    out.closed_width_m = closed_width;
+    out.contacts_after_close = closed_contacts;
     out.sim_s = world.time_s() - sim0;
     out.tracking_error_max_rad = tracker.max;
     out.tracking_error_rms_rad = if tracker.n > 0 {
@@ -406,16 +464,7 @@ pub fn grasp_object(
     let low = lowest_z(world, target);
     out.lowest_above_table_m = low - table_top;
     out.lift_m = low - rest_low;
-    for c in world.contacts() {
-        for (f, o) in [(c.a, c.b), (c.b, c.a)] {
-            if let (BodyRef::Finger(k), BodyRef::Object(i)) = (f, o)
-                && i == target
-                && k < 2
-            {
-                out.finger_contacts[k] = true;
-            }
-        }
-    }
+    out.finger_contacts = finger_contacts(world, target);
     out.knocked_off = others
         .iter()
         .filter(|&&i| off_table(world, i))
@@ -440,14 +489,35 @@ pub fn grasp_object(
             FailureReason::Collision
         } else {
             out.detail = format!(
-                "lowest point {:.3} m above the table after the hold (fingers in contact: {:?})",
-                out.lowest_above_table_m, out.finger_contacts
+                "lowest point {:.3} m above the table after the hold (fingers in contact: {:?}; \
+                 after closing: {:?} at {:.1} mm, planned {:.1} mm)",
+                out.lowest_above_table_m,
+                out.finger_contacts,
+                out.contacts_after_close,
+                out.closed_width_m.unwrap_or(f64::NAN) * 1e3,
+                plan.cand.width_m * 1e3
             );
             FailureReason::Slipped
         });
     }
     out.wall_s = wall.elapsed().as_secs_f64();
     Ok(out)
+}
+
+/// Whether each finger touches object `target` now.
+fn finger_contacts(world: &World, target: usize) -> [bool; 2] {
+    let mut out = [false; 2];
+    for c in world.contacts() {
+        for (f, o) in [(c.a, c.b), (c.b, c.a)] {
+            if let (BodyRef::Finger(k), BodyRef::Object(i)) = (f, o)
+                && i == target
+                && k < 2
+            {
+                out[k] = true;
+            }
+        }
+    }
+    out
 }
 
 #[derive(Default)]
@@ -541,6 +611,18 @@ fn plan_grasp(
     let base = world_from_base.translation.vector;
     let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &cfg.synthesis);
     out.candidates = cands.len();
+    if std::env::var("HANDME_TRACE").is_ok() {
+        eprintln!("TRACE object pose {:?}", pose.translation.vector.data);
+        for c in cands.iter().take(8) {
+            let r = c.world_from_tcp.rotation;
+            eprintln!(
+                "TRACE cand {:?} w={:.1}mm anti={:.2} score={:.2} tcp={:.3?} close={:.2?} appr={:.2?}",
+                c.kind, c.width_m * 1e3, c.antipodal, c.score,
+                c.world_from_tcp.translation.vector.data,
+                (r * Vector3::y()).data, (r * Vector3::z()).data
+            );
+        }
+    }
     if cands.is_empty() {
         out.failure = Some(FailureReason::NoGraspCandidate);
         out.detail = "no candidate fits the gripper".into();

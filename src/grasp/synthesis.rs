@@ -53,7 +53,7 @@ impl Default for GripperGeometry {
             finger_width_m: 0.022,
             finger_thickness_m: 0.012,
             tip_z_m: 0.02,
-            pad_half_length_m: 0.0175,
+            pad_half_length_m: 0.02,
             palm_z_m: -0.03,
             palm_half_xy_m: [0.03, 0.045],
         }
@@ -424,6 +424,10 @@ fn evaluate(
     let mut pad_hits = 0usize;
     let vmax = v0 + width / 2.0;
     let vmin = v0 - width / 2.0;
+    // Depth of the contact zone at each side: 4 mm, but at most a quarter of the width, so
+    // that on a thin rod the two sides' samples stay apart (else both see its whole
+    // circumference and the normals average out).
+    let window = (0.25 * width).min(0.004);
     for l in local {
         let du = (l.u - u0).abs();
         let dv = l.v - v0;
@@ -445,10 +449,10 @@ fn evaluate(
         // Contacts: the extreme points of the run along the finger (pad or finger body).
         if du < g.finger_width_m / 2.0 && l.w > w0 + g.palm_z_m && l.w < w0 + g.tip_z_m {
             let on_pad = (l.w - w0).abs() < g.pad_half_length_m;
-            if l.v > vmax - 0.004 && l.v <= vmax + 1e-9 {
+            if l.v > vmax - window && l.v <= vmax + 1e-9 {
                 left.push(l.nv);
                 pad_hits += usize::from(on_pad);
-            } else if l.v < vmin + 0.004 && l.v >= vmin - 1e-9 {
+            } else if l.v < vmin + window && l.v >= vmin - 1e-9 {
                 right.push(-l.nv);
                 pad_hits += usize::from(on_pad);
             }
