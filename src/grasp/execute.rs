@@ -372,21 +372,8 @@ pub fn grasp_object(
         .collect();
     let acc = vec![cfg.acceleration_rad_s2; arm.dof()];
     let mut tracker = Tracker::default();
-    let force_cap = match (world.object_spec(target), world.object_pose(target)) {
-        (Some(s), Some(pose)) => {
-            let mu = s.friction.min(world.config().pad_friction).max(0.05);
-            let g = world.config().gravity_m_s2[2].abs();
-            // Off the centre of mass the weight also twists the object in the pads: the
-            // pads' friction torque (about mu N r, r the contact patch radius) must hold m g d.
-            let com = pose * Point3::from(s.com_m);
-            let tcp = plan.cand.world_from_tcp.translation.vector;
-            let d = (com.coords - tcp).xy().norm();
-            let lever = 1.0 + d / cfg.pad_patch_radius_m;
-            (cfg.force_safety * s.mass_kg * g * lever / (2.0 * mu))
-                .clamp(cfg.min_force_cap_n, cfg.force_cap_n)
-        }
-        _ => cfg.force_cap_n,
-    };
+    let force_cap = holding_force_n(world, target, &plan.cand.world_from_tcp, cfg)
+        .map_or(cfg.force_cap_n, |f| f.clamp(cfg.min_force_cap_n, cfg.force_cap_n));
     let mut max_lowest = rest_low;
     let mut closed_width = None;
     let mut closed_contacts = [false; 2];
@@ -504,6 +491,27 @@ pub fn grasp_object(
     Ok(out)
 }
 
+/// The squeeze that holds object `target` grasped at `world_from_tcp` by friction:
+/// `force_safety` times `m g (1 + d / r) / (2 mu)`, where mu is the smaller of the object's
+/// and the pads' friction, d the horizontal distance from the TCP to the object's centre of
+/// mass and r [`GraspConfig::pad_patch_radius_m`] (off the centre of mass the weight also
+/// twists the object in the pads, and the pads' friction torque, about mu N r, must hold
+/// m g d). Not capped; `None` when the object is unknown.
+fn holding_force_n(
+    world: &World,
+    target: usize,
+    world_from_tcp: &Isometry3<f64>,
+    cfg: &GraspConfig,
+) -> Option<f64> {
+    let (s, pose) = (world.object_spec(target)?, world.object_pose(target)?);
+    let mu = s.friction.min(world.config().pad_friction).max(0.05);
+    let g = world.config().gravity_m_s2[2].abs();
+    let com = pose * Point3::from(s.com_m);
+    let d = (com.coords - world_from_tcp.translation.vector).xy().norm();
+    let lever = 1.0 + d / cfg.pad_patch_radius_m;
+    Some(cfg.force_safety * s.mass_kg * g * lever / (2.0 * mu))
+}
+
 /// Whether each finger touches object `target` now.
 fn finger_contacts(world: &World, target: usize) -> [bool; 2] {
     let mut out = [false; 2];
@@ -590,6 +598,8 @@ fn plan_grasp(
     seed: u64,
     out: &mut GraspOutcome,
 ) -> Result<Option<Plan>, GraspError> {
+    let tt = Instant::now();
+    let mut prof = [0.0f64; 8];
     let arm = Arm::new(model, world_from_base)?;
     let stroke = cfg.synthesis.gripper.stroke_m;
     let mut cm = CollisionModel::new(model, &arm, stroke, cfg.transit_margin_m)?;
@@ -607,9 +617,12 @@ fn plan_grasp(
         out.failure = Some(FailureReason::NoGraspCandidate);
         return Ok(None);
     };
+    prof[0] = tt.elapsed().as_secs_f64();
     let points = sample_surface(visual, &pose, cfg.surface_points, seed);
+    prof[1] = tt.elapsed().as_secs_f64();
     let base = world_from_base.translation.vector;
     let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &cfg.synthesis);
+    prof[2] = tt.elapsed().as_secs_f64();
     out.candidates = cands.len();
     if std::env::var("HANDME_TRACE").is_ok() {
         eprintln!("TRACE object pose {:?}", pose.translation.vector.data);
@@ -628,6 +641,13 @@ fn plan_grasp(
         out.detail = "no candidate fits the gripper".into();
         return Ok(None);
     }
+    // Candidates the fingers cannot hold (the squeeze they need, weight and lever arm
+    // counted, exceeds the force cap: a heavy pan by the end of its handle) go last, in
+    // their order.
+    let mut cands = cands;
+    cands.sort_by_key(|c| {
+        holding_force_n(world, target, &c.world_from_tcp, cfg).is_some_and(|f| f > cfg.force_cap_n)
+    });
     let q0 = world.joint_positions();
     let mut any_ik = false;
     let mut last_detail = String::new();
@@ -640,6 +660,7 @@ fn plan_grasp(
             let g = cand.world_from_tcp;
             let back = g * Translation3::new(0.0, 0.0, -cfg.pregrasp_back_m);
             // Grasp pose: fingers may touch the target, nothing else (tight margin).
+            let t1 = Instant::now();
             let Ok(q_g) = arm.ik(&g, &q0, &ik, |q| {
                 matches!(tight.check(&arm, q, &[], Some(tid)), Ok(None))
             })?
@@ -647,10 +668,14 @@ fn plan_grasp(
                 last_detail = format!("candidate {rank}: no collision-free IK at the grasp");
                 continue;
             };
+            prof[3] += t1.elapsed().as_secs_f64();
+            let t1 = Instant::now();
             let Ok(q_pre) = arm.ik(&back, &q_g, &ik, |q| cm.is_free(&arm, q, &[]))? else {
                 last_detail = format!("candidate {rank}: no collision-free IK at the pre-grasp");
                 continue;
             };
+            prof[4] += t1.elapsed().as_secs_f64();
+            let t1 = Instant::now();
             let approach_poses = cartesian(&back, &g, cfg.cartesian_step_m);
             let Some(approach) = follow(&arm, &approach_poses, &q_pre, &ik, |q| {
                 matches!(tight.check(&arm, q, &[], Some(tid)), Ok(None))
@@ -674,6 +699,8 @@ fn plan_grasp(
                 continue;
             };
             any_ik = true;
+            prof[5] += t1.elapsed().as_secs_f64();
+            let t1 = Instant::now();
             let pcfg = PlannerConfig {
                 seed: seed ^ (rank as u64),
                 ..cfg.planner.clone()
@@ -685,9 +712,14 @@ fn plan_grasp(
             } else {
                 &tight
             };
-            match plan_path(&q0, &q_pre, arm.limits(), &pcfg, |q| {
+            let pp = plan_path(&q0, &q_pre, arm.limits(), &pcfg, |q| {
                 model_for_start.is_free(&arm, q, &[])
-            }) {
+            });
+            prof[6] += t1.elapsed().as_secs_f64();
+            if std::env::var("HANDME_PROF").is_ok() {
+                eprintln!("PROF setup {:.1} sample {:.1} synth {:.1} ik_g {:.1} ik_pre {:.1} follow {:.1} plan {:.1} ms rank {rank}", prof[0]*1e3, (prof[1]-prof[0])*1e3, (prof[2]-prof[1])*1e3, prof[3]*1e3, prof[4]*1e3, prof[5]*1e3, prof[6]*1e3);
+            }
+            match pp {
                 Ok(transit) => {
                     return Ok(Some(Plan {
                         rank,

@@ -104,22 +104,24 @@ pub fn sample_surface(
 ) -> Vec<SurfacePoint> {
     let mut tris: Vec<([Point3<f64>; 3], Vector3<f64>, f64)> = Vec::new();
     for m in meshes {
+        // Each vertex moved into the world once, not once per triangle that uses it.
+        let world: Vec<Point3<f64>> = m
+            .positions_m
+            .iter()
+            .map(|a| world_from_object * Point3::new(a[0] as f64, a[1] as f64, a[2] as f64))
+            .collect();
         for t in m.indices.chunks_exact(3) {
-            let Some(v) = t
-                .iter()
-                .map(|&i| m.positions_m.get(i as usize))
-                .collect::<Option<Vec<_>>>()
-            else {
+            let (Some(&p0), Some(&p1), Some(&p2)) = (
+                world.get(t[0] as usize),
+                world.get(t[1] as usize),
+                world.get(t[2] as usize),
+            ) else {
                 continue;
             };
-            let p: Vec<Point3<f64>> = v
-                .iter()
-                .map(|a| world_from_object * Point3::new(a[0] as f64, a[1] as f64, a[2] as f64))
-                .collect();
-            let c = (p[1] - p[0]).cross(&(p[2] - p[0]));
+            let c = (p1 - p0).cross(&(p2 - p0));
             let area = c.norm() / 2.0;
             if area > 1e-12 {
-                tris.push(([p[0], p[1], p[2]], c / (2.0 * area), area));
+                tris.push(([p0, p1, p2], c / (2.0 * area), area));
             }
         }
     }
@@ -279,18 +281,19 @@ pub fn synthesize(
     let mut out = Vec::new();
     for (kind, a, c) in frames {
         let x = c.cross(&a);
-        let local: Vec<Local> = points
-            .iter()
-            .map(|s| {
-                let d = s.p - centroid;
-                Local {
-                    u: d.dot(&x),
-                    v: d.dot(&c),
-                    w: d.dot(&a),
-                    nv: s.n.dot(&c),
-                }
-            })
-            .collect();
+        // Plain arithmetic: this runs for every point of every frame.
+        let (xa, ca, aa) = ([x.x, x.y, x.z], [c.x, c.y, c.z], [a.x, a.y, a.z]);
+        let o = [centroid.x, centroid.y, centroid.z];
+        let mut local: Vec<Local> = Vec::with_capacity(points.len());
+        for s in points {
+            let d = [s.p.x - o[0], s.p.y - o[1], s.p.z - o[2]];
+            local.push(Local {
+                u: d[0] * xa[0] + d[1] * xa[1] + d[2] * xa[2],
+                v: d[0] * ca[0] + d[1] * ca[1] + d[2] * ca[2],
+                w: d[0] * aa[0] + d[1] * aa[1] + d[2] * aa[2],
+                nv: s.n.x * ca[0] + s.n.y * ca[1] + s.n.z * ca[2],
+            });
+        }
         let (umin, umax) = local
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), l| {
@@ -299,10 +302,15 @@ pub fn synthesize(
         // Positions along the finger-width axis: the middle, and towards the ends of long
         // objects.
         let span_u = umax - umin;
-        let mut u0s = vec![(umin + umax) / 2.0, 0.0];
+        let mut u0s = vec![(umin + umax) / 2.0];
+        let mut more = vec![0.0];
         if span_u > 0.06 {
-            for f in [0.3, 0.7] {
-                u0s.push(umin + span_u * f);
+            more.extend([0.3, 0.7].map(|f| umin + span_u * f));
+        }
+        // Positions closer than 5 mm to one already taken give the same grasps.
+        for u in more {
+            if u0s.iter().all(|t| (t - u).abs() > 0.005) {
+                u0s.push(u);
             }
         }
         // Table along the approach frame: world z = centroid.z - w * (a.z) ... for top-down
@@ -317,15 +325,26 @@ pub fn synthesize(
                     continue;
                 }
             }
-            let column: Vec<&Local> = local
+            // Every test of a candidate at u0 (finger and palm sweeps, contacts) looks only
+            // at points within the palm's or a finger's half width of u0: take those once.
+            let reach = g.palm_half_xy_m[0].max(g.finger_width_m / 2.0) + cfg.clearance_m;
+            let near: Vec<Local> = local
+                .iter()
+                .filter(|l| (l.u - u0).abs() < reach)
+                .copied()
+                .collect();
+            // Sorted along the closing axis once; the slabs below keep that order.
+            let mut column: Vec<&Local> = near
                 .iter()
                 .filter(|l| (l.u - u0).abs() < g.finger_width_m / 2.0 + cfg.clearance_m)
                 .collect();
+            column.sort_by(|p, q| p.v.total_cmp(&q.v));
             if column.len() < 6 {
                 continue;
             }
             let w_front = column.iter().map(|l| l.w).fold(f64::INFINITY, f64::min);
             let w_back = column.iter().map(|l| l.w).fold(f64::NEG_INFINITY, f64::max);
+            let mut last_w0 = f64::NAN;
             for depth in [0.045, 0.03, 0.015] {
                 let mut w0 = w_front + depth;
                 if kind == ApproachKind::TopDown {
@@ -336,11 +355,13 @@ pub fn synthesize(
                         w0 = w_max;
                     }
                 }
-                if w0 < w_front - g.pad_half_length_m {
+                // On low objects the table clamps several depths to the same one.
+                if w0 < w_front - g.pad_half_length_m || (w0 - last_w0).abs() < 1e-4 {
                     continue;
                 }
+                last_w0 = w0;
                 // Points between the pads' reach: finger length from palm face to tip.
-                let mut slab: Vec<&Local> = column
+                let slab: Vec<&Local> = column
                     .iter()
                     .copied()
                     .filter(|l| (l.u - u0).abs() < g.finger_width_m / 2.0)
@@ -349,7 +370,6 @@ pub fn synthesize(
                 if slab.len() < 4 {
                     continue;
                 }
-                slab.sort_by(|p, q| p.v.total_cmp(&q.v));
                 // Clusters along v separated by gaps a finger fits through.
                 let gap = g.finger_thickness_m + 2.0 * cfg.clearance_m + 0.004;
                 let mut clusters: Vec<(f64, f64)> = Vec::new();
@@ -368,7 +388,7 @@ pub fn synthesize(
                         }
                         let v0 = (vmin + vmax) / 2.0;
                         if let Some(cand) = evaluate(
-                            &local, kind, a, c, x, centroid, u0, v0, w0, width, cfg, w_back,
+                            &near, kind, a, c, x, centroid, u0, v0, w0, width, cfg, w_back,
                         ) {
                             out.push(cand);
                         }
@@ -489,4 +509,24 @@ fn evaluate(
         antipodal,
         score,
     })
+}
+
+#[cfg(test)]
+mod timing_scratch {
+    #[test]
+    #[ignore]
+    fn synth_time() {
+        use super::*;
+        let mut pts = Vec::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..3000 {
+            let t: f64 = rng.random::<f64>() * 6.283;
+            let z: f64 = rng.random::<f64>() * 0.1;
+            pts.push(SurfacePoint { p: Point3::new(0.5 + 0.033 * t.cos(), 0.1 + 0.033 * t.sin(), 0.72 + z), n: Vector3::new(t.cos(), t.sin(), 0.0) });
+        }
+        let cfg = SynthesisConfig::default();
+        let t0 = std::time::Instant::now();
+        for _ in 0..5 { let c = synthesize(&pts, 0.72, [0.0, 0.0], &cfg); assert!(!c.is_empty()); }
+        eprintln!("SYNTH {:.1} ms", t0.elapsed().as_secs_f64() * 1e3 / 5.0);
+    }
 }
