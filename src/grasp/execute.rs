@@ -125,7 +125,7 @@ impl Default for GraspConfig {
             force_cap_n: 40.0,
             min_force_cap_n: 1.0,
             force_safety: 3.0,
-            pad_patch_radius_m: 0.01,
+            pad_patch_radius_m: 0.005,
             close_time_s: 0.6,
             close_speed_m_s: 0.2,
             preclose_squeeze_m: 0.002,
@@ -397,6 +397,7 @@ pub fn grasp_object(
             world.step()?;
         }
         world.close(force_cap)?;
+        tracker.holding = true;
         let n = (cfg.close_time_s / world.config().dt_s).ceil() as usize;
         if std::env::var("HANDME_TRACE").is_ok() {
             for k in 0..n {
@@ -534,6 +535,8 @@ struct Tracker {
     sum_sq: f64,
     n: usize,
     arm_hit: Option<String>,
+    /// The fingers have closed on the target.
+    holding: bool,
 }
 
 /// Plays `traj` through the joint drives (position + velocity feed-forward every step),
@@ -569,9 +572,15 @@ fn run(
             *max_lowest = max_lowest.max(lowest_z(world, target));
             if tr.arm_hit.is_none() {
                 for c in world.contacts() {
+                    // Once the fingers hold the target, the palm touching it is part of the
+                    // grasp (an object turning in the pads), not a collision.
                     let hit = match (c.a, c.b) {
                         (BodyRef::Link(_), BodyRef::Object(i))
-                        | (BodyRef::Object(i), BodyRef::Link(_)) => Some(format!("object {i}")),
+                        | (BodyRef::Object(i), BodyRef::Link(_))
+                            if !(tr.holding && i == target) =>
+                        {
+                            Some(format!("object {i}"))
+                        }
                         _ => None,
                     };
                     if let Some(h) = hit
