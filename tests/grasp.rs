@@ -343,4 +343,56 @@ mod in_world {
         };
         assert_eq!(strip(a), strip(b));
     }
+
+    #[test]
+    fn grasp_bench_on_a_seeded_subset() {
+        use handme::grasp::grasp_bench;
+        let lib = ObjectLibrary::bundled().unwrap_or_else(|e| panic!("{e}"));
+        // Thin things lying flat (comb 4 mm, pencil 8 mm), a can, a mug, a banana, a box, and
+        // one class marked ungraspable (excluded, with its reason).
+        let classes: Vec<String> = [
+            "comb",
+            "pencil",
+            "tomato_soup_can",
+            "mug",
+            "banana",
+            "cracker_box",
+            "plate",
+        ]
+        .map(String::from)
+        .to_vec();
+        let r = grasp_bench(&lib, 1, 0, None, &classes, &GraspConfig::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        eprintln!(
+            "subset: {}/{} median plan {:.1} ms sim/real {:.1} failures {:?}",
+            r.successes, r.trials, r.median_plan_ms, r.sim_to_real, r.failures
+        );
+        let ids: Vec<&str> = r.per_class.iter().map(|c| c.class_id.as_str()).collect();
+        assert_eq!(
+            ids,
+            ["banana", "comb", "cracker_box", "mug", "pencil", "tomato_soup_can"]
+        );
+        assert_eq!(r.trials, 6);
+        assert_eq!(r.outcomes.len(), r.trials);
+        assert_eq!(r.excluded.len(), 1);
+        assert_eq!(r.excluded[0].0, "plate");
+        assert!(!r.excluded[0].1.is_empty());
+        for c in &r.per_class {
+            assert_eq!(c.trials + c.setup_errors, 1, "{c:?}");
+            let failed: usize = c.failures.values().sum();
+            assert_eq!(c.successes + failed, c.trials, "{c:?}");
+        }
+        let failed: usize = r.failures.values().sum();
+        assert_eq!(r.successes + failed, r.trials);
+        assert!((r.success_rate - r.successes as f64 / r.trials as f64).abs() < 1e-12);
+        assert!(r.median_plan_ms > 0.0 && r.sim_to_real > 0.0);
+        for o in &r.outcomes {
+            assert_eq!(o.success, o.failure.is_none(), "{o:?}");
+            if o.success {
+                assert!(o.lowest_above_table_m >= 0.10, "{o:?}");
+                assert_eq!(o.finger_contacts, [true, true], "{o:?}");
+            }
+        }
+        assert!(r.successes >= 5, "{}/{}: {:?}", r.successes, r.trials, r.failures);
+    }
 }

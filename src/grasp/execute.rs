@@ -399,25 +399,7 @@ pub fn grasp_object(
         world.close(force_cap)?;
         tracker.holding = true;
         let n = (cfg.close_time_s / world.config().dt_s).ceil() as usize;
-        if std::env::var("HANDME_TRACE").is_ok() {
-            for k in 0..n {
-                world.step()?;
-                if k % 12 == 0 {
-                    let p = world.object_pose(target).unwrap_or_default();
-                    eprintln!(
-                        "TRACE close t={:.3} width={:.4} obj z={:.4} tilt={:.3} low={:.4} contacts={:?}",
-                        k as f64 * world.config().dt_s,
-                        world.gripper_width().unwrap_or(0.0),
-                        p.translation.vector.z,
-                        (p.rotation * Vector3::z()).angle(&Vector3::z()),
-                        lowest_z(world, target) - world.table().top_height_m,
-                        finger_contacts(world, target)
-                    );
-                }
-            }
-        } else {
-            world.step_n(n)?;
-        }
+        world.step_n(n)?;
         closed_width = world.gripper_width();
         closed_contacts = finger_contacts(world, target);
         let lift = Trajectory::through_samples(&plan.lift, &slow, &acc);
@@ -607,8 +589,6 @@ fn plan_grasp(
     seed: u64,
     out: &mut GraspOutcome,
 ) -> Result<Option<Plan>, GraspError> {
-    let tt = Instant::now();
-    let mut prof = [0.0f64; 8];
     let arm = Arm::new(model, world_from_base)?;
     let stroke = cfg.synthesis.gripper.stroke_m;
     let mut cm = CollisionModel::new(model, &arm, stroke, cfg.transit_margin_m)?;
@@ -626,25 +606,10 @@ fn plan_grasp(
         out.failure = Some(FailureReason::NoGraspCandidate);
         return Ok(None);
     };
-    prof[0] = tt.elapsed().as_secs_f64();
     let points = sample_surface(visual, &pose, cfg.surface_points, seed);
-    prof[1] = tt.elapsed().as_secs_f64();
     let base = world_from_base.translation.vector;
     let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &cfg.synthesis);
-    prof[2] = tt.elapsed().as_secs_f64();
     out.candidates = cands.len();
-    if std::env::var("HANDME_TRACE").is_ok() {
-        eprintln!("TRACE object pose {:?}", pose.translation.vector.data);
-        for c in cands.iter().take(8) {
-            let r = c.world_from_tcp.rotation;
-            eprintln!(
-                "TRACE cand {:?} w={:.1}mm anti={:.2} score={:.2} tcp={:.3?} close={:.2?} appr={:.2?}",
-                c.kind, c.width_m * 1e3, c.antipodal, c.score,
-                c.world_from_tcp.translation.vector.data,
-                (r * Vector3::y()).data, (r * Vector3::z()).data
-            );
-        }
-    }
     if cands.is_empty() {
         out.failure = Some(FailureReason::NoGraspCandidate);
         out.detail = "no candidate fits the gripper".into();
@@ -669,7 +634,6 @@ fn plan_grasp(
             let g = cand.world_from_tcp;
             let back = g * Translation3::new(0.0, 0.0, -cfg.pregrasp_back_m);
             // Grasp pose: fingers may touch the target, nothing else (tight margin).
-            let t1 = Instant::now();
             let Ok(q_g) = arm.ik(&g, &q0, &ik, |q| {
                 matches!(tight.check(&arm, q, &[], Some(tid)), Ok(None))
             })?
@@ -677,14 +641,10 @@ fn plan_grasp(
                 last_detail = format!("candidate {rank}: no collision-free IK at the grasp");
                 continue;
             };
-            prof[3] += t1.elapsed().as_secs_f64();
-            let t1 = Instant::now();
             let Ok(q_pre) = arm.ik(&back, &q_g, &ik, |q| cm.is_free(&arm, q, &[]))? else {
                 last_detail = format!("candidate {rank}: no collision-free IK at the pre-grasp");
                 continue;
             };
-            prof[4] += t1.elapsed().as_secs_f64();
-            let t1 = Instant::now();
             let approach_poses = cartesian(&back, &g, cfg.cartesian_step_m);
             let Some(approach) = follow(&arm, &approach_poses, &q_pre, &ik, |q| {
                 matches!(tight.check(&arm, q, &[], Some(tid)), Ok(None))
@@ -708,8 +668,6 @@ fn plan_grasp(
                 continue;
             };
             any_ik = true;
-            prof[5] += t1.elapsed().as_secs_f64();
-            let t1 = Instant::now();
             let pcfg = PlannerConfig {
                 seed: seed ^ (rank as u64),
                 ..cfg.planner.clone()
@@ -724,10 +682,6 @@ fn plan_grasp(
             let pp = plan_path(&q0, &q_pre, arm.limits(), &pcfg, |q| {
                 model_for_start.is_free(&arm, q, &[])
             });
-            prof[6] += t1.elapsed().as_secs_f64();
-            if std::env::var("HANDME_PROF").is_ok() {
-                eprintln!("PROF setup {:.1} sample {:.1} synth {:.1} ik_g {:.1} ik_pre {:.1} follow {:.1} plan {:.1} ms rank {rank}", prof[0]*1e3, (prof[1]-prof[0])*1e3, (prof[2]-prof[1])*1e3, prof[3]*1e3, prof[4]*1e3, prof[5]*1e3, prof[6]*1e3);
-            }
             match pp {
                 Ok(transit) => {
                     return Ok(Some(Plan {

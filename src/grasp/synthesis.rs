@@ -512,21 +512,53 @@ fn evaluate(
 }
 
 #[cfg(test)]
-mod timing_scratch {
-    #[test]
-    #[ignore]
-    fn synth_time() {
-        use super::*;
-        let mut pts = Vec::new();
+mod tests {
+    use super::*;
+
+    /// Area-uniform samples of a cylinder's side (radius `r`, height `h`) standing at `xy`
+    /// on a table at `top` (no caps: the sides are what the fingers touch).
+    fn cylinder(r: f64, h: f64, xy: [f64; 2], top: f64, n: usize) -> Vec<SurfacePoint> {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        for _ in 0..3000 {
-            let t: f64 = rng.random::<f64>() * 6.283;
-            let z: f64 = rng.random::<f64>() * 0.1;
-            pts.push(SurfacePoint { p: Point3::new(0.5 + 0.033 * t.cos(), 0.1 + 0.033 * t.sin(), 0.72 + z), n: Vector3::new(t.cos(), t.sin(), 0.0) });
-        }
-        let cfg = SynthesisConfig::default();
-        let t0 = std::time::Instant::now();
-        for _ in 0..5 { let c = synthesize(&pts, 0.72, [0.0, 0.0], &cfg); assert!(!c.is_empty()); }
-        eprintln!("SYNTH {:.1} ms", t0.elapsed().as_secs_f64() * 1e3 / 5.0);
+        (0..n)
+            .map(|_| {
+                let t = rng.random::<f64>() * std::f64::consts::TAU;
+                let z = rng.random::<f64>() * h;
+                SurfacePoint {
+                    p: Point3::new(xy[0] + r * t.cos(), xy[1] + r * t.sin(), top + z),
+                    n: Vector3::new(t.cos(), t.sin(), 0.0),
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_can_is_taken_across_its_body() {
+        let pts = cylinder(0.033, 0.10, [0.5, 0.1], 0.72, 3000);
+        let c = synthesize(&pts, 0.72, [0.0, 0.0], &SynthesisConfig::default());
+        let best = c.first().expect("a 66 mm can fits the 85 mm stroke");
+        assert!((best.width_m - 0.066).abs() < 0.002, "width {}", best.width_m);
+        assert!(best.antipodal > 0.8, "antipodal {}", best.antipodal);
+    }
+
+    #[test]
+    fn a_thin_rod_keeps_its_contact_normals_apart() {
+        // A 3.3 mm rod lying along x: the contact zones must not both cover its whole
+        // circumference (then the normals average out and antipodal quality is ~0).
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let r = 0.00165;
+        let pts: Vec<SurfacePoint> = (0..3000)
+            .map(|_| {
+                let t = rng.random::<f64>() * std::f64::consts::TAU;
+                let x = rng.random::<f64>() * 0.07;
+                SurfacePoint {
+                    p: Point3::new(0.45 + x, 0.0 + r * t.cos(), 0.72 + r + r * t.sin()),
+                    n: Vector3::new(0.0, t.cos(), t.sin()),
+                }
+            })
+            .collect();
+        let c = synthesize(&pts, 0.72, [0.0, 0.0], &SynthesisConfig::default());
+        let best = c.first().expect("a 3.3 mm rod is graspable");
+        assert!(best.width_m < 0.005, "width {}", best.width_m);
+        assert!(best.antipodal > 0.6, "antipodal {}", best.antipodal);
     }
 }
