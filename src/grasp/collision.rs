@@ -3,7 +3,7 @@
 //! settled poses, with self-collision between links more than two joints apart.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
-use parry3d::bounding_volume::Aabb;
+use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::math::{Pose, Rotation, Vector};
 use parry3d::shape::SharedShape;
 
@@ -35,6 +35,9 @@ struct RobotLink {
     /// Whether this link hangs off the chain by its own movable joint (a finger).
     branch: bool,
     shapes: Vec<(Isometry3<f64>, SharedShape)>,
+    /// Each shape's pose in its chain link's frame (`chain_link_from_link * link_from_shape`),
+    /// precomputed in parry's type.
+    chain_from_shapes: Vec<Pose>,
     /// Part of the gripper (at or beyond the flange): may touch the target at the grasp.
     gripper: bool,
 }
@@ -64,6 +67,9 @@ pub struct Hit {
 pub struct CollisionModel {
     links: Vec<RobotLink>,
     obstacles: Vec<Obstacle>,
+    /// Broad phase: per obstacle id, the union of its shapes' bounds and the range of its
+    /// shapes in `obstacles` (shapes of one id are kept together).
+    groups: Vec<(ObstacleId, Aabb, std::ops::Range<usize>)>,
     /// Index pairs into `links` checked for self-collision.
     self_pairs: Vec<(usize, usize)>,
     /// Clearance demanded from obstacles (m).
@@ -173,6 +179,7 @@ impl CollisionModel {
                     depth: depth_of[i],
                     branch: false,
                     shapes,
+                    chain_from_shapes: Vec::new(),
                     gripper: i >= flange_index,
                 });
             }
@@ -213,6 +220,7 @@ impl CollisionModel {
                                 depth,
                                 branch,
                                 shapes,
+                                chain_from_shapes: Vec::new(),
                                 gripper: i >= flange_index,
                             });
                         }
@@ -220,6 +228,13 @@ impl CollisionModel {
                     stack.push((j.child.clone(), pose, depth, branch));
                 }
             }
+        }
+        for l in &mut links {
+            l.chain_from_shapes = l
+                .shapes
+                .iter()
+                .map(|(link_from_shape, _)| to_pose(&(l.chain_link_from_link * link_from_shape)))
+                .collect();
         }
         // Self-collision pairs: more than two movable joints apart along the tree.
         let mut self_pairs = Vec::new();
@@ -239,6 +254,7 @@ impl CollisionModel {
         Ok(CollisionModel {
             links,
             obstacles: Vec::new(),
+            groups: Vec::new(),
             self_pairs,
             margin_m,
             finger_opening_m,
@@ -292,31 +308,63 @@ impl CollisionModel {
     fn push(&mut self, id: ObstacleId, iso: &Isometry3<f64>, shape: SharedShape) {
         let pose = to_pose(iso);
         let aabb = shape.compute_aabb(&pose);
-        self.obstacles.push(Obstacle {
-            id,
-            pose,
-            shape,
-            aabb,
-        });
+        // Keep the shapes of one id together (after the last shape of that id).
+        let at = self
+            .obstacles
+            .iter()
+            .rposition(|o| o.id == id)
+            .map_or(self.obstacles.len(), |i| i + 1);
+        self.obstacles.insert(
+            at,
+            Obstacle {
+                id,
+                pose,
+                shape,
+                aabb,
+            },
+        );
+        self.regroup();
+    }
+
+    /// Rebuilds the broad-phase groups from `obstacles`.
+    fn regroup(&mut self) {
+        self.groups.clear();
+        for (i, o) in self.obstacles.iter().enumerate() {
+            match self.groups.last_mut() {
+                Some((id, aabb, range)) if *id == o.id => {
+                    *aabb = aabb.merged(&o.aabb);
+                    range.end = i + 1;
+                }
+                _ => self.groups.push((o.id, o.aabb, i..i + 1)),
+            }
+        }
     }
 
     /// Removes every obstacle of `id`.
     pub fn remove(&mut self, id: ObstacleId) {
         self.obstacles.retain(|o| o.id != id);
+        self.regroup();
     }
 
     /// World poses (and bounds) of every collision shape of the robot at `q`, per link.
     fn robot_shapes(&self, arm: &Arm, q: &[f64]) -> Result<Vec<Vec<(Pose, Aabb)>>, GraspError> {
         let base_from_links = arm.chain().base_from_links(q)?;
+        // Each chain link's world pose once, in parry's type (several links hang off one).
+        let mut world_from_chain: Vec<Option<Pose>> = vec![None; base_from_links.len()];
         let mut out = Vec::with_capacity(self.links.len());
         for l in &self.links {
-            let world_from_link =
-                self.world_from_base * base_from_links[l.chain_index] * l.chain_link_from_link;
+            let Some(b) = base_from_links.get(l.chain_index) else {
+                out.push(Vec::new());
+                continue;
+            };
+            let w = *world_from_chain[l.chain_index]
+                .get_or_insert_with(|| to_pose(&(self.world_from_base * b)));
             out.push(
-                l.shapes
+                l.chain_from_shapes
                     .iter()
-                    .map(|(link_from_shape, shape)| {
-                        let pose = to_pose(&(world_from_link * link_from_shape));
+                    .zip(&l.shapes)
+                    .map(|(chain_from_shape, (_, shape))| {
+                        let pose = w * *chain_from_shape;
                         let aabb = shape.compute_aabb(&pose);
                         (pose, aabb)
                     })
@@ -339,30 +387,52 @@ impl CollisionModel {
     ) -> Result<Option<Hit>, GraspError> {
         let shapes = self.robot_shapes(arm, q)?;
         let margin = self.margin_m as f32;
+        // Broad phase: each link's bounds (the union of its shapes').
+        let link_aabbs: Vec<Option<Aabb>> = shapes
+            .iter()
+            .map(|posed| {
+                posed
+                    .iter()
+                    .map(|(_, a)| *a)
+                    .reduce(|a, b| a.merged(&b))
+            })
+            .collect();
         for (li, posed) in shapes.iter().enumerate() {
             let link = &self.links[li];
-            for (k, (pose, aabb)) in posed.iter().enumerate() {
-                let shape = &link.shapes[k].1;
-                for o in &self.obstacles {
-                    if ignore.contains(&o.id)
-                        || (o.id == ObstacleId::Table && link.depth <= 1)
-                        || (link.gripper && gripper_may_touch == Some(o.id))
-                    {
-                        continue;
-                    }
-                    if aabb_overlap(aabb, &o.aabb, margin)
-                        && closer_than(pose, shape, &o.pose, &o.shape, margin)
-                    {
-                        return Ok(Some(Hit {
-                            link: link.name.clone(),
-                            obstacle: Some(o.id),
-                            other_link: None,
-                        }));
+            let Some(link_aabb) = &link_aabbs[li] else {
+                continue;
+            };
+            for (id, group_aabb, range) in &self.groups {
+                if ignore.contains(id)
+                    || (*id == ObstacleId::Table && link.depth <= 1)
+                    || (link.gripper && gripper_may_touch == Some(*id))
+                    || !aabb_overlap(link_aabb, group_aabb, margin)
+                {
+                    continue;
+                }
+                for o in &self.obstacles[range.clone()] {
+                    for (k, (pose, aabb)) in posed.iter().enumerate() {
+                        let shape = &link.shapes[k].1;
+                        if aabb_overlap(aabb, &o.aabb, margin)
+                            && closer_than(pose, shape, &o.pose, &o.shape, margin)
+                        {
+                            return Ok(Some(Hit {
+                                link: link.name.clone(),
+                                obstacle: Some(o.id),
+                                other_link: None,
+                            }));
+                        }
                     }
                 }
             }
         }
         for &(a, b) in &self.self_pairs {
+            let (Some(la), Some(lb)) = (&link_aabbs[a], &link_aabbs[b]) else {
+                continue;
+            };
+            if !aabb_overlap(la, lb, 0.0) {
+                continue;
+            }
             for (ka, (pa, aa)) in shapes[a].iter().enumerate() {
                 for (kb, (pb, ab)) in shapes[b].iter().enumerate() {
                     let sa = &self.links[a].shapes[ka].1;
