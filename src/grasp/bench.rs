@@ -122,7 +122,8 @@ pub struct GraspBenchReport {
     pub per_class: Vec<ClassResult>,
     /// Count of each failure reason over all trials.
     pub failures: BTreeMap<String, usize>,
-    /// Classes excluded because their file marks them ungraspable, with the reason.
+    /// Classes excluded because their file marks them ungraspable (and `ycb:<id>` scans whose
+    /// proxy class is), with the reason.
     pub excluded: Vec<(String, String)>,
     /// Median planning time (ms).
     pub median_plan_ms: f64,
@@ -265,6 +266,7 @@ pub fn grasp_bench(
             &mut rng,
             &mut per_class,
             &mut outcomes,
+            &mut excluded,
         )?;
     }
     let mut failures = BTreeMap::new();
@@ -300,7 +302,8 @@ pub fn grasp_bench(
 }
 
 /// The YCB part of [`grasp_bench`]: each scan dropped into a scene with two proxy
-/// distractors.
+/// distractors. A scan whose proxy class is ungraspable is listed in `excluded` under its
+/// `ycb:<id>` with the proxy's reason.
 #[allow(clippy::too_many_arguments)]
 fn ycb_trials(
     lib: &ObjectLibrary,
@@ -315,6 +318,7 @@ fn ycb_trials(
     rng: &mut ChaCha8Rng,
     per_class: &mut Vec<ClassResult>,
     outcomes: &mut Vec<GraspOutcome>,
+    excluded: &mut Vec<(String, String)>,
 ) -> Result<(), GraspError> {
     let entries = discover_ycb(&ycb_root(dir)).map_err(|e| GraspError::InvalidArgument {
         function: "grasp_bench".into(),
@@ -335,6 +339,7 @@ fn ycb_trials(
         if let Some(c) = class
             && !c.graspable
         {
+            excluded.push((id, c.ungraspable_reason.clone().unwrap_or_default()));
             continue;
         }
         let Ok(obj) = load_ycb(&entry) else { continue };

@@ -124,7 +124,7 @@ impl Default for GraspConfig {
             hold_s: 1.0,
             force_cap_n: 40.0,
             min_force_cap_n: 1.0,
-            force_safety: 3.0,
+            force_safety: 5.0,
             pad_patch_radius_m: 0.005,
             close_time_s: 0.6,
             close_speed_m_s: 0.2,
