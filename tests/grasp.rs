@@ -370,7 +370,14 @@ mod in_world {
         let ids: Vec<&str> = r.per_class.iter().map(|c| c.class_id.as_str()).collect();
         assert_eq!(
             ids,
-            ["banana", "comb", "cracker_box", "mug", "pencil", "tomato_soup_can"]
+            [
+                "banana",
+                "comb",
+                "cracker_box",
+                "mug",
+                "pencil",
+                "tomato_soup_can"
+            ]
         );
         assert_eq!(r.trials, 6);
         assert_eq!(r.outcomes.len(), r.trials);
@@ -393,6 +400,12 @@ mod in_world {
                 assert_eq!(o.finger_contacts, [true, true], "{o:?}");
             }
         }
-        assert!(r.successes >= 5, "{}/{}: {:?}", r.successes, r.trials, r.failures);
+        assert!(
+            r.successes >= 5,
+            "{}/{}: {:?}",
+            r.successes,
+            r.trials,
+            r.failures
+        );
     }
 }

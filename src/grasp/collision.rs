@@ -390,12 +390,7 @@ impl CollisionModel {
         // Broad phase: each link's bounds (the union of its shapes').
         let link_aabbs: Vec<Option<Aabb>> = shapes
             .iter()
-            .map(|posed| {
-                posed
-                    .iter()
-                    .map(|(_, a)| *a)
-                    .reduce(|a, b| a.merged(&b))
-            })
+            .map(|posed| posed.iter().map(|(_, a)| *a).reduce(|a, b| a.merged(&b)))
             .collect();
         for (li, posed) in shapes.iter().enumerate() {
             let link = &self.links[li];

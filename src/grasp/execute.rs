@@ -373,7 +373,9 @@ pub fn grasp_object(
     let acc = vec![cfg.acceleration_rad_s2; arm.dof()];
     let mut tracker = Tracker::default();
     let force_cap = holding_force_n(world, target, &plan.cand.world_from_tcp, cfg)
-        .map_or(cfg.force_cap_n, |f| f.clamp(cfg.min_force_cap_n, cfg.force_cap_n));
+        .map_or(cfg.force_cap_n, |f| {
+            f.clamp(cfg.min_force_cap_n, cfg.force_cap_n)
+        });
     let mut max_lowest = rest_low;
     let mut closed_width = None;
     let mut closed_contacts = [false; 2];

@@ -536,7 +536,11 @@ mod tests {
         let pts = cylinder(0.033, 0.10, [0.5, 0.1], 0.72, 3000);
         let c = synthesize(&pts, 0.72, [0.0, 0.0], &SynthesisConfig::default());
         let best = c.first().expect("a 66 mm can fits the 85 mm stroke");
-        assert!((best.width_m - 0.066).abs() < 0.002, "width {}", best.width_m);
+        assert!(
+            (best.width_m - 0.066).abs() < 0.002,
+            "width {}",
+            best.width_m
+        );
         assert!(best.antipodal > 0.8, "antipodal {}", best.antipodal);
     }
 
