@@ -244,6 +244,71 @@ fn trajectory_respects_limits_and_ends() {
     let _ = Path::new("");
 }
 
+/// The gripper geometry grasp synthesis assumes is the bundled URDF's: pads flush with the
+/// fingertips (so thin objects on the table are pinched by the pads), stroke, finger sizes and
+/// the palm face, all in the TCP frame with the fingers closed.
+#[test]
+fn synthesis_gripper_matches_the_urdf() {
+    use handme::assets::Geometry;
+    use handme::grasp::GripperGeometry;
+    use std::collections::BTreeMap;
+    let model = robot();
+    let g = GripperGeometry::default();
+    let poses = model
+        .link_poses(&BTreeMap::new())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let tcp_from = |link: &str| poses["gripper_tcp"].inverse() * poses[link];
+    // (collision name, box size, box centre in the TCP frame) of a link's boxes.
+    let boxes = |link: &str| {
+        let l = model
+            .link(link)
+            .unwrap_or_else(|| panic!("no link {link}"));
+        l.collisions
+            .iter()
+            .filter_map(|c| match &c.geometry {
+                Geometry::Box { size_m } => Some((
+                    c.name.clone(),
+                    *size_m,
+                    (tcp_from(link) * c.link_from_shape).translation.vector,
+                )),
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+    };
+    let finger = boxes("gripper_finger_left");
+    let (_, pad_size, pad_c) = finger
+        .iter()
+        .find(|b| b.0.as_deref() == Some("pad"))
+        .cloned()
+        .unwrap_or_else(|| panic!("no pad"));
+    let tip_z = finger
+        .iter()
+        .map(|(_, size, c)| c.z + size.z / 2.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let tol = 1e-9;
+    assert!(pad_c.z.abs() < tol, "pad centred on the TCP: {}", pad_c.z);
+    assert!((pad_size.z / 2.0 - g.pad_half_length_m).abs() < tol);
+    assert!((pad_c.z + pad_size.z / 2.0 - tip_z).abs() < tol, "pad flush with the tip");
+    assert!((tip_z - g.tip_z_m).abs() < tol, "tip {tip_z}");
+    assert!((pad_size.x - g.finger_width_m).abs() < tol);
+    let body = finger
+        .iter()
+        .find(|b| b.0.as_deref() != Some("pad"))
+        .unwrap_or_else(|| panic!("no finger body"));
+    assert!((body.1.y - g.finger_thickness_m).abs() < tol);
+    let palm_face = boxes("gripper_base")
+        .iter()
+        .map(|(_, size, c)| c.z + size.z / 2.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!((palm_face - g.palm_z_m).abs() < tol, "palm face {palm_face}");
+    let upper = model
+        .joint("gripper_finger_left_joint")
+        .and_then(|j| j.limit)
+        .map(|l| l.upper)
+        .unwrap_or_else(|| panic!("finger joint limit"));
+    assert!((2.0 * upper - g.stroke_m).abs() < tol);
+}
+
 mod in_world {
     use handme::assets::ObjectLibrary;
     use handme::grasp::{FailureReason, GraspConfig, GraspOutcome, grasp_in_scene};
