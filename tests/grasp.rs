@@ -260,9 +260,7 @@ fn synthesis_gripper_matches_the_urdf() {
     let tcp_from = |link: &str| poses["gripper_tcp"].inverse() * poses[link];
     // (collision name, box size, box centre in the TCP frame) of a link's boxes.
     let boxes = |link: &str| {
-        let l = model
-            .link(link)
-            .unwrap_or_else(|| panic!("no link {link}"));
+        let l = model.link(link).unwrap_or_else(|| panic!("no link {link}"));
         l.collisions
             .iter()
             .filter_map(|c| match &c.geometry {
@@ -288,7 +286,10 @@ fn synthesis_gripper_matches_the_urdf() {
     let tol = 1e-9;
     assert!(pad_c.z.abs() < tol, "pad centred on the TCP: {}", pad_c.z);
     assert!((pad_size.z / 2.0 - g.pad_half_length_m).abs() < tol);
-    assert!((pad_c.z + pad_size.z / 2.0 - tip_z).abs() < tol, "pad flush with the tip");
+    assert!(
+        (pad_c.z + pad_size.z / 2.0 - tip_z).abs() < tol,
+        "pad flush with the tip"
+    );
     assert!((tip_z - g.tip_z_m).abs() < tol, "tip {tip_z}");
     assert!((pad_size.x - g.finger_width_m).abs() < tol);
     let body = finger
@@ -300,7 +301,10 @@ fn synthesis_gripper_matches_the_urdf() {
         .iter()
         .map(|(_, size, c)| c.z + size.z / 2.0)
         .fold(f64::NEG_INFINITY, f64::max);
-    assert!((palm_face - g.palm_z_m).abs() < tol, "palm face {palm_face}");
+    assert!(
+        (palm_face - g.palm_z_m).abs() < tol,
+        "palm face {palm_face}"
+    );
     let upper = model
         .joint("gripper_finger_left_joint")
         .and_then(|j| j.limit)
@@ -472,5 +476,15 @@ mod in_world {
             r.trials,
             r.failures
         );
+        // A misspelt class is an error, not an empty report.
+        let bad = grasp_bench(
+            &lib,
+            1,
+            0,
+            None,
+            &["tomato_soup_cam".to_string()],
+            &GraspConfig::default(),
+        );
+        assert!(bad.is_err(), "{:?}", bad.map(|r| r.trials));
     }
 }

@@ -182,7 +182,8 @@ fn tally(result: &mut ClassResult, o: &GraspOutcome) {
 /// [`BENCH_SCENE`] (its table and robot; the target and two distractors placed in its
 /// sample region). With `assets`, every YCB scan under `assets/ycb` is grasped as well (in
 /// place of a proxy, beside two proxy distractors). `classes` restricts the run to those
-/// class ids (all when empty).
+/// class ids and `ycb:<id>` scans (all when empty); an id that names neither is an
+/// [`GraspError::InvalidArgument`].
 pub fn grasp_bench(
     lib: &ObjectLibrary,
     trials_per_class: usize,
@@ -192,6 +193,32 @@ pub fn grasp_bench(
     cfg: &GraspConfig,
 ) -> Result<GraspBenchReport, GraspError> {
     let wall = Instant::now();
+    // A misspelt class would otherwise just be left out of the report.
+    let ycb_ids: Vec<String> = match assets {
+        Some(dir) => discover_ycb(&ycb_root(dir))
+            .map(|es| es.into_iter().map(|e| format!("ycb:{}", e.id)).collect())
+            .unwrap_or_default(),
+        None => Vec::new(),
+    };
+    for c in classes {
+        let known = if c.starts_with("ycb:") {
+            ycb_ids.contains(c)
+        } else {
+            lib.classes().iter().any(|k| &k.id == c)
+        };
+        if !known {
+            return Err(GraspError::InvalidArgument {
+                function: "grasp_bench".into(),
+                field: "classes".into(),
+                value: c.clone(),
+                expected: if c.starts_with("ycb:") {
+                    "`ycb:<id>` of a scan under the assets' ycb/ folder (and assets given)".into()
+                } else {
+                    "an object class id of the library".into()
+                },
+            });
+        }
+    }
     let scene_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(BENCH_SCENE);
     let base = load_scene(&scene_path)?;
     let model = scene_robot(&base)?;
