@@ -392,10 +392,16 @@ pub fn grasp_object(
         // pad that overlap a thin object), then squeeze with the force cap.
         let dt = world.config().dt_s;
         let stop_m = (plan.cand.width_m - cfg.preclose_squeeze_m).max(0.0);
-        let mut w = world.gripper_width().unwrap_or(stop_m);
-        while w > stop_m {
-            w = (w - cfg.close_speed_m_s * dt).max(stop_m);
-            world.open(w)?;
+        let w0 = world.gripper_width().unwrap_or(stop_m);
+        // Bounded by steps, not by a loop on the width (a zero or NaN speed must not hang).
+        let per_step = cfg.close_speed_m_s * dt;
+        let n_steps = if per_step > 0.0 && w0 > stop_m {
+            ((w0 - stop_m) / per_step).ceil().min(1e6) as usize
+        } else {
+            0
+        };
+        for k in 1..=n_steps {
+            world.open((w0 - per_step * k as f64).max(stop_m))?;
             world.step()?;
         }
         world.close(force_cap)?;
