@@ -74,10 +74,13 @@ pub struct GraspConfig {
     pub hold_s: f64,
     /// Largest finger force cap when closing (N).
     pub force_cap_n: f64,
-    /// Smallest finger force cap (N). The cap used is `force_safety` times the force that
-    /// holds the object's weight by friction (`m g / (2 mu)`, mu the smaller of the object's
-    /// and the pads' friction), within these bounds: squeezing a light round object harder
-    /// only pops it out of the soft contacts.
+    /// Smallest finger force cap (N). The cap used is `force_safety` times the squeeze that
+    /// holds the object by friction at the planned grasp, `m g (1 + d / r) / (2 mu)` (mu the
+    /// smaller of the object's and the pads' friction, d the horizontal distance from the TCP
+    /// to the centre of mass, r [`GraspConfig::pad_patch_radius_m`]), within these bounds:
+    /// squeezing a light object harder only pushes the pads into (or through) it through the
+    /// soft contacts. Candidates whose squeeze exceeds [`GraspConfig::force_cap_n`] are tried
+    /// last.
     pub min_force_cap_n: f64,
     /// Safety factor on the holding force.
     pub force_safety: f64,
