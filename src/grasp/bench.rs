@@ -122,7 +122,8 @@ pub struct GraspBenchReport {
     pub per_class: Vec<ClassResult>,
     /// Count of each failure reason over all trials.
     pub failures: BTreeMap<String, usize>,
-    /// Classes excluded because their file marks them ungraspable, with the reason.
+    /// Classes excluded because their file marks them ungraspable (and `ycb:<id>` scans whose
+    /// proxy class is), with the reason.
     pub excluded: Vec<(String, String)>,
     /// Median planning time (ms).
     pub median_plan_ms: f64,
@@ -181,7 +182,8 @@ fn tally(result: &mut ClassResult, o: &GraspOutcome) {
 /// [`BENCH_SCENE`] (its table and robot; the target and two distractors placed in its
 /// sample region). With `assets`, every YCB scan under `assets/ycb` is grasped as well (in
 /// place of a proxy, beside two proxy distractors). `classes` restricts the run to those
-/// class ids (all when empty).
+/// class ids and `ycb:<id>` scans (all when empty); an id that names neither is an
+/// [`GraspError::InvalidArgument`].
 pub fn grasp_bench(
     lib: &ObjectLibrary,
     trials_per_class: usize,
@@ -191,6 +193,32 @@ pub fn grasp_bench(
     cfg: &GraspConfig,
 ) -> Result<GraspBenchReport, GraspError> {
     let wall = Instant::now();
+    // A misspelt class would otherwise just be left out of the report.
+    let ycb_ids: Vec<String> = match assets {
+        Some(dir) => discover_ycb(&ycb_root(dir))
+            .map(|es| es.into_iter().map(|e| format!("ycb:{}", e.id)).collect())
+            .unwrap_or_default(),
+        None => Vec::new(),
+    };
+    for c in classes {
+        let known = if c.starts_with("ycb:") {
+            ycb_ids.contains(c)
+        } else {
+            lib.classes().iter().any(|k| &k.id == c)
+        };
+        if !known {
+            return Err(GraspError::InvalidArgument {
+                function: "grasp_bench".into(),
+                field: "classes".into(),
+                value: c.clone(),
+                expected: if c.starts_with("ycb:") {
+                    "`ycb:<id>` of a scan under the assets' ycb/ folder (and assets given)".into()
+                } else {
+                    "an object class id of the library".into()
+                },
+            });
+        }
+    }
     let scene_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(BENCH_SCENE);
     let base = load_scene(&scene_path)?;
     let model = scene_robot(&base)?;
@@ -265,6 +293,7 @@ pub fn grasp_bench(
             &mut rng,
             &mut per_class,
             &mut outcomes,
+            &mut excluded,
         )?;
     }
     let mut failures = BTreeMap::new();
@@ -300,7 +329,8 @@ pub fn grasp_bench(
 }
 
 /// The YCB part of [`grasp_bench`]: each scan dropped into a scene with two proxy
-/// distractors.
+/// distractors. A scan whose proxy class is ungraspable is listed in `excluded` under its
+/// `ycb:<id>` with the proxy's reason.
 #[allow(clippy::too_many_arguments)]
 fn ycb_trials(
     lib: &ObjectLibrary,
@@ -315,6 +345,7 @@ fn ycb_trials(
     rng: &mut ChaCha8Rng,
     per_class: &mut Vec<ClassResult>,
     outcomes: &mut Vec<GraspOutcome>,
+    excluded: &mut Vec<(String, String)>,
 ) -> Result<(), GraspError> {
     let entries = discover_ycb(&ycb_root(dir)).map_err(|e| GraspError::InvalidArgument {
         function: "grasp_bench".into(),
@@ -335,6 +366,7 @@ fn ycb_trials(
         if let Some(c) = class
             && !c.graspable
         {
+            excluded.push((id, c.ungraspable_reason.clone().unwrap_or_default()));
             continue;
         }
         let Ok(obj) = load_ycb(&entry) else { continue };

@@ -74,15 +74,26 @@ pub struct GraspConfig {
     pub hold_s: f64,
     /// Largest finger force cap when closing (N).
     pub force_cap_n: f64,
-    /// Smallest finger force cap (N). The cap used is `force_safety` times the force that
-    /// holds the object's weight by friction (`m g / (2 mu)`, mu the smaller of the object's
-    /// and the pads' friction), within these bounds: squeezing a light round object harder
-    /// only pops it out of the soft contacts.
+    /// Smallest finger force cap (N). The cap used is `force_safety` times the squeeze that
+    /// holds the object by friction at the planned grasp, `m g (1 + d / r) / (2 mu)` (mu the
+    /// smaller of the object's and the pads' friction, d the horizontal distance from the TCP
+    /// to the centre of mass, r [`GraspConfig::pad_patch_radius_m`]), within these bounds:
+    /// squeezing a light object harder only pushes the pads into (or through) it through the
+    /// soft contacts. Candidates whose squeeze exceeds [`GraspConfig::force_cap_n`] are tried
+    /// last.
     pub min_force_cap_n: f64,
     /// Safety factor on the holding force.
     pub force_safety: f64,
-    /// Time given to the fingers to close (s).
+    /// Radius of the pads' contact patch assumed for the friction torque that keeps an
+    /// object grasped off its centre of mass from turning in the pads (m).
+    pub pad_patch_radius_m: f64,
+    /// Time given to the fingers to close (s), after they have been brought to the object.
     pub close_time_s: f64,
+    /// Speed at which the pad gap is narrowed down to the planned object width (m/s).
+    pub close_speed_m_s: f64,
+    /// The gap is first narrowed to the planned width less this (m), by position, before
+    /// the force-capped squeeze.
+    pub preclose_squeeze_m: f64,
     /// Fraction of the URDF velocity limits used in transit.
     pub velocity_scale: f64,
     /// Fraction used on the approach and the lift.
@@ -115,9 +126,12 @@ impl Default for GraspConfig {
             lift_m: 0.15,
             hold_s: 1.0,
             force_cap_n: 40.0,
-            min_force_cap_n: 12.0,
-            force_safety: 3.0,
+            min_force_cap_n: 1.0,
+            force_safety: 5.0,
+            pad_patch_radius_m: 0.005,
             close_time_s: 0.6,
+            close_speed_m_s: 0.2,
+            preclose_squeeze_m: 0.002,
             velocity_scale: 0.6,
             slow_velocity_scale: 0.25,
             acceleration_rad_s2: 3.0,
@@ -162,6 +176,10 @@ pub struct GraspOutcome {
     pub width_m: Option<f64>,
     /// Whether each finger touched the object at the end.
     pub finger_contacts: [bool; 2],
+    /// Width between the pads once the fingers had closed, before the lift (m).
+    pub closed_width_m: Option<f64>,
+    /// Whether each finger touched the object once the fingers had closed, before the lift.
+    pub contacts_after_close: [bool; 2],
     /// Largest joint tracking error during the execution (rad).
     pub tracking_error_max_rad: f64,
     /// RMS joint tracking error during the execution (rad).
@@ -306,6 +324,8 @@ pub fn grasp_object(
         approach: None,
         width_m: None,
         finger_contacts: [false; 2],
+        closed_width_m: None,
+        contacts_after_close: [false; 2],
         tracking_error_max_rad: 0.0,
         tracking_error_rms_rad: 0.0,
         knocked_off: Vec::new(),
@@ -355,27 +375,44 @@ pub fn grasp_object(
         .collect();
     let acc = vec![cfg.acceleration_rad_s2; arm.dof()];
     let mut tracker = Tracker::default();
-    let force_cap = world
-        .object_spec(target)
-        .map(|s| {
-            let mu = s.friction.min(world.config().pad_friction).max(0.05);
-            let g = world.config().gravity_m_s2[2].abs();
-            (cfg.force_safety * s.mass_kg * g / (2.0 * mu))
-                .clamp(cfg.min_force_cap_n, cfg.force_cap_n)
-        })
-        .unwrap_or(cfg.force_cap_n);
+    let force_cap = holding_force_n(world, target, &plan.cand.world_from_tcp, cfg)
+        .map_or(cfg.force_cap_n, |f| {
+            f.clamp(cfg.min_force_cap_n, cfg.force_cap_n)
+        });
     let mut max_lowest = rest_low;
+    let mut closed_width = None;
+    let mut closed_contacts = [false; 2];
     let res = (|| -> Result<(), SimError> {
         let transit = Trajectory::stop_at_waypoints(&plan.transit, &vel, &acc);
         run(world, &transit, &mut tracker, 0.0, target, &mut max_lowest)?;
         let approach = Trajectory::through_samples(&plan.approach, &slow, &acc);
         run(world, &approach, &mut tracker, 0.2, target, &mut max_lowest)?;
-        world.close(force_cap)?;
         let q_grasp = plan.approach.last().cloned().unwrap_or_default();
         let zero = vec![0.0; q_grasp.len()];
         world.set_joint_targets(&q_grasp, Some(&zero))?;
+        // Bring the pads to the object at a bounded speed (a fast close tunnels through
+        // thin parts: in one step a finger would move farther than the few millimetres of
+        // pad that overlap a thin object), then squeeze with the force cap.
+        let dt = world.config().dt_s;
+        let stop_m = (plan.cand.width_m - cfg.preclose_squeeze_m).max(0.0);
+        let w0 = world.gripper_width().unwrap_or(stop_m);
+        // Bounded by steps, not by a loop on the width (a zero or NaN speed must not hang).
+        let per_step = cfg.close_speed_m_s * dt;
+        let n_steps = if per_step > 0.0 && w0 > stop_m {
+            ((w0 - stop_m) / per_step).ceil().min(1e6) as usize
+        } else {
+            0
+        };
+        for k in 1..=n_steps {
+            world.open((w0 - per_step * k as f64).max(stop_m))?;
+            world.step()?;
+        }
+        world.close(force_cap)?;
+        tracker.holding = true;
         let n = (cfg.close_time_s / world.config().dt_s).ceil() as usize;
         world.step_n(n)?;
+        closed_width = world.gripper_width();
+        closed_contacts = finger_contacts(world, target);
         let lift = Trajectory::through_samples(&plan.lift, &slow, &acc);
         run(
             world,
@@ -388,6 +425,8 @@ pub fn grasp_object(
         Ok(())
     })();
     out.exec_wall_s = t_exec.elapsed().as_secs_f64();
+    out.closed_width_m = closed_width;
+    out.contacts_after_close = closed_contacts;
     out.sim_s = world.time_s() - sim0;
     out.tracking_error_max_rad = tracker.max;
     out.tracking_error_rms_rad = if tracker.n > 0 {
@@ -406,16 +445,7 @@ pub fn grasp_object(
     let low = lowest_z(world, target);
     out.lowest_above_table_m = low - table_top;
     out.lift_m = low - rest_low;
-    for c in world.contacts() {
-        for (f, o) in [(c.a, c.b), (c.b, c.a)] {
-            if let (BodyRef::Finger(k), BodyRef::Object(i)) = (f, o)
-                && i == target
-                && k < 2
-            {
-                out.finger_contacts[k] = true;
-            }
-        }
-    }
+    out.finger_contacts = finger_contacts(world, target);
     out.knocked_off = others
         .iter()
         .filter(|&&i| off_table(world, i))
@@ -440,8 +470,13 @@ pub fn grasp_object(
             FailureReason::Collision
         } else {
             out.detail = format!(
-                "lowest point {:.3} m above the table after the hold (fingers in contact: {:?})",
-                out.lowest_above_table_m, out.finger_contacts
+                "lowest point {:.3} m above the table after the hold (fingers in contact: {:?}; \
+                 after closing: {:?} at {:.1} mm, planned {:.1} mm)",
+                out.lowest_above_table_m,
+                out.finger_contacts,
+                out.contacts_after_close,
+                out.closed_width_m.unwrap_or(f64::NAN) * 1e3,
+                plan.cand.width_m * 1e3
             );
             FailureReason::Slipped
         });
@@ -450,12 +485,51 @@ pub fn grasp_object(
     Ok(out)
 }
 
+/// The squeeze that holds object `target` grasped at `world_from_tcp` by friction:
+/// `force_safety` times `m g (1 + d / r) / (2 mu)`, where mu is the smaller of the object's
+/// and the pads' friction, d the horizontal distance from the TCP to the object's centre of
+/// mass and r [`GraspConfig::pad_patch_radius_m`] (off the centre of mass the weight also
+/// twists the object in the pads, and the pads' friction torque, about mu N r, must hold
+/// m g d). Not capped; `None` when the object is unknown.
+fn holding_force_n(
+    world: &World,
+    target: usize,
+    world_from_tcp: &Isometry3<f64>,
+    cfg: &GraspConfig,
+) -> Option<f64> {
+    let (s, pose) = (world.object_spec(target)?, world.object_pose(target)?);
+    let mu = s.friction.min(world.config().pad_friction).max(0.05);
+    let g = world.config().gravity_m_s2[2].abs();
+    let com = pose * Point3::from(s.com_m);
+    let d = (com.coords - world_from_tcp.translation.vector).xy().norm();
+    let lever = 1.0 + d / cfg.pad_patch_radius_m;
+    Some(cfg.force_safety * s.mass_kg * g * lever / (2.0 * mu))
+}
+
+/// Whether each finger touches object `target` now.
+fn finger_contacts(world: &World, target: usize) -> [bool; 2] {
+    let mut out = [false; 2];
+    for c in world.contacts() {
+        for (f, o) in [(c.a, c.b), (c.b, c.a)] {
+            if let (BodyRef::Finger(k), BodyRef::Object(i)) = (f, o)
+                && i == target
+                && k < 2
+            {
+                out[k] = true;
+            }
+        }
+    }
+    out
+}
+
 #[derive(Default)]
 struct Tracker {
     max: f64,
     sum_sq: f64,
     n: usize,
     arm_hit: Option<String>,
+    /// The fingers have closed on the target.
+    holding: bool,
 }
 
 /// Plays `traj` through the joint drives (position + velocity feed-forward every step),
@@ -491,9 +565,15 @@ fn run(
             *max_lowest = max_lowest.max(lowest_z(world, target));
             if tr.arm_hit.is_none() {
                 for c in world.contacts() {
+                    // Once the fingers hold the target, the palm touching it is part of the
+                    // grasp (an object turning in the pads), not a collision.
                     let hit = match (c.a, c.b) {
                         (BodyRef::Link(_), BodyRef::Object(i))
-                        | (BodyRef::Object(i), BodyRef::Link(_)) => Some(format!("object {i}")),
+                        | (BodyRef::Object(i), BodyRef::Link(_))
+                            if !(tr.holding && i == target) =>
+                        {
+                            Some(format!("object {i}"))
+                        }
                         _ => None,
                     };
                     if let Some(h) = hit
@@ -546,6 +626,13 @@ fn plan_grasp(
         out.detail = "no candidate fits the gripper".into();
         return Ok(None);
     }
+    // Candidates the fingers cannot hold (the squeeze they need, weight and lever arm
+    // counted, exceeds the force cap: a heavy pan by the end of its handle) go last, in
+    // their order.
+    let mut cands = cands;
+    cands.sort_by_key(|c| {
+        holding_force_n(world, target, &c.world_from_tcp, cfg).is_some_and(|f| f > cfg.force_cap_n)
+    });
     let q0 = world.joint_positions();
     let mut any_ik = false;
     let mut last_detail = String::new();
@@ -603,9 +690,10 @@ fn plan_grasp(
             } else {
                 &tight
             };
-            match plan_path(&q0, &q_pre, arm.limits(), &pcfg, |q| {
+            let pp = plan_path(&q0, &q_pre, arm.limits(), &pcfg, |q| {
                 model_for_start.is_free(&arm, q, &[])
-            }) {
+            });
+            match pp {
                 Ok(transit) => {
                     return Ok(Some(Plan {
                         rank,
