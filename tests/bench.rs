@@ -429,3 +429,77 @@ fn a_policy_that_crashes_on_one_episode_is_restarted_for_the_next() {
     assert_eq!(r.policy_restarts, 1);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn planned_episodes_follow_the_candidate_rule_with_fetchable_answers() {
+    let lib = ObjectLibrary::bundled().unwrap();
+    let mut cfg = BenchConfig::defaults(tmp_dir("plan")).unwrap();
+    cfg.episodes_per_scene = Some(60);
+    let suite = bench::load_suite(&cfg, &lib).unwrap();
+    assert_eq!(suite.episodes.len(), 60 * suite.scenes.len());
+    let mut verbs = std::collections::BTreeSet::new();
+    for (i, e) in suite.episodes.iter().enumerate() {
+        assert_eq!(e.index, i);
+        let scene = &suite.scenes[e.scene_index];
+        let mut classes: Vec<String> = scene
+            .objects
+            .placed
+            .iter()
+            .map(|p| p.class.clone())
+            .collect();
+        classes.extend(e.sampled_classes.iter().cloned());
+        let n = scene.objects.placed.len() + scene.objects.sample.as_ref().map_or(0, |s| s.count);
+        assert_eq!(classes.len(), n, "{}: every object is placed", e.episode_id);
+        let pos: Vec<&String> = classes
+            .iter()
+            .filter(|c| lib.get(c).unwrap().verbs.contains(&e.verb))
+            .collect();
+        match scene.episodes.candidates {
+            handme::scene::Candidates::ExactlyOne => assert_eq!(pos.len(), 1, "{}", e.episode_id),
+            handme::scene::Candidates::OneOrMore => assert!(!pos.is_empty(), "{}", e.episode_id),
+        }
+        for c in &pos {
+            assert!(
+                lib.get(c).unwrap().graspable,
+                "{}: {c} affords {} but is ungraspable",
+                e.episode_id,
+                e.verb
+            );
+        }
+        assert!(e.command.contains(&e.verb), "{}", e.command);
+        if scene.episodes.command_style == handme::scene::CommandStyle::NounAndVerb {
+            assert!(
+                pos.iter().any(|c| lib
+                    .get(c)
+                    .unwrap()
+                    .nouns
+                    .iter()
+                    .any(|n| e.command.contains(n.as_str()))),
+                "{}: {} names none of {pos:?}",
+                e.episode_id,
+                e.command
+            );
+        }
+        // The bundled scenes ask in the held-out phrasings.
+        let held = handme::lang::templates(
+            match scene.episodes.command_style {
+                handme::scene::CommandStyle::VerbOnly => handme::lang::TemplateKind::VerbOnly,
+                handme::scene::CommandStyle::NounAndVerb => handme::lang::TemplateKind::NounAndVerb,
+            },
+            handme::lang::TemplateRole::HeldOut,
+        );
+        assert!(held.contains(&e.template.as_str()), "{}", e.template);
+        verbs.insert(e.verb.clone());
+    }
+    assert!(
+        verbs.len() >= 10,
+        "only {} verbs asked: {verbs:?}",
+        verbs.len()
+    );
+    // Planning is a function of the seed: the same list again, another list for another seed.
+    let again = bench::load_suite(&cfg, &lib).unwrap();
+    assert_eq!(again.episodes, suite.episodes);
+    cfg.seed = 1;
+    let other = bench::load_suite(&cfg, &lib).unwrap();
+    assert_ne!(other.episodes, suite.episodes);
+}

@@ -61,24 +61,32 @@ fn style_name(s: CommandStyle) -> &'static str {
     }
 }
 
-/// A verb is a valid question for a set of classes under the candidate rule, with a
-/// graspable object that affords it (the answer must be fetchable).
+/// A verb is a valid question for a set of classes under the candidate rule when every
+/// object that affords it is one the gripper can lift (the answer must be fetchable;
+/// ungraspable classes are only ever distractors) and their number fits the rule.
 fn fits(lib: &ObjectLibrary, classes: &[&str], verb: &str, rule: Candidates) -> bool {
     let pos: Vec<&str> = classes
         .iter()
         .copied()
-        .filter(|c| lib.get(c).is_ok_and(|k| k.verbs.iter().any(|v| v == verb)))
+        .filter(|c| affords(lib, c, verb))
         .collect();
-    let graspable = pos.iter().any(|c| lib.get(c).is_ok_and(|k| k.graspable));
+    let all_graspable = pos.iter().all(|c| lib.get(c).is_ok_and(|k| k.graspable));
     match rule {
-        Candidates::ExactlyOne => pos.len() == 1 && graspable,
-        Candidates::OneOrMore => graspable,
+        Candidates::ExactlyOne => pos.len() == 1 && all_graspable,
+        Candidates::OneOrMore => !pos.is_empty() && all_graspable,
     }
 }
 
-fn classes_affording<'a>(lib: &ObjectLibrary, pool: &'a [String], verb: &str) -> Vec<&'a String> {
+fn affords(lib: &ObjectLibrary, class: &str, verb: &str) -> bool {
+    lib.get(class)
+        .is_ok_and(|k| k.verbs.iter().any(|v| v == verb))
+}
+
+/// The pool classes usable in an episode asking for `verb`: all but the ungraspable ones
+/// that afford it.
+fn usable_pool<'a>(lib: &ObjectLibrary, pool: &'a [String], verb: &str) -> Vec<&'a String> {
     pool.iter()
-        .filter(|c| lib.get(c).is_ok_and(|k| k.verbs.iter().any(|v| v == verb)))
+        .filter(|c| !affords(lib, c, verb) || lib.get(c).is_ok_and(|k| k.graspable))
         .collect()
 }
 
@@ -142,24 +150,28 @@ pub fn plan_scene_episodes(
             if n_sample == 0 {
                 return fits(lib, &explicit, v, eps.candidates);
             }
-            let pos_explicit = explicit
+            let explicit_pos: Vec<&str> = explicit
                 .iter()
-                .filter(|c| lib.get(c).is_ok_and(|k| k.verbs.contains(v)))
-                .count();
-            let pos_pool = classes_affording(lib, &pool, v);
-            let neg_pool = pool.len() - pos_pool.len();
-            let graspable_pos_pool = pos_pool
+                .copied()
+                .filter(|c| affords(lib, c, v))
+                .collect();
+            if explicit_pos
                 .iter()
-                .filter(|c| lib.get(c).is_ok_and(|k| k.graspable))
-                .count();
+                .any(|c| !lib.get(c).is_ok_and(|k| k.graspable))
+            {
+                return false;
+            }
+            let usable = usable_pool(lib, &pool, v);
+            let pool_pos = usable.iter().filter(|c| affords(lib, c, v)).count();
+            let pool_neg = usable.len() - pool_pos;
             match eps.candidates {
-                Candidates::ExactlyOne => match pos_explicit {
-                    0 => graspable_pos_pool >= 1 && neg_pool >= n_sample - 1,
-                    1 => fits(lib, &explicit, v, eps.candidates) && neg_pool >= n_sample,
+                Candidates::ExactlyOne => match explicit_pos.len() {
+                    0 => pool_pos >= 1 && pool_neg >= n_sample - 1,
+                    1 => pool_neg >= n_sample,
                     _ => false,
                 },
                 Candidates::OneOrMore => {
-                    fits(lib, &explicit, v, eps.candidates) || graspable_pos_pool >= 1
+                    (!explicit_pos.is_empty() || pool_pos >= 1) && usable.len() >= n_sample
                 }
             }
         })
@@ -210,34 +222,33 @@ pub fn plan_scene_episodes(
             let explicit_pos: Vec<&str> = explicit
                 .iter()
                 .copied()
-                .filter(|c| lib.get(c).is_ok_and(|k| k.verbs.contains(&verb)))
+                .filter(|c| affords(lib, c, &verb))
                 .collect();
-            let mut pos: Vec<&String> = classes_affording(lib, &pool, &verb)
-                .into_iter()
-                .filter(|c| lib.get(c).is_ok_and(|k| k.graspable))
+            let usable = usable_pool(lib, &pool, &verb);
+            let mut pos: Vec<&String> = usable
+                .iter()
+                .copied()
+                .filter(|c| affords(lib, c, &verb))
                 .collect();
-            let need_pool_positive = explicit_pos.is_empty()
-                || !explicit_pos
-                    .iter()
-                    .any(|c| lib.get(c).is_ok_and(|k| k.graspable));
-            if need_pool_positive && !pos.is_empty() {
-                let p = pos.remove(rng.random_range(0..pos.len())).clone();
-                positive = p.clone();
-                sampled.push(p);
+            if let Some(p) = explicit_pos.first() {
+                positive = p.to_string();
             } else {
-                positive = explicit_pos
-                    .iter()
-                    .find(|c| lib.get(c).is_ok_and(|k| k.graspable))
-                    .map_or_else(|| explicit_pos[0].to_string(), |c| c.to_string());
+                // Planning kept only verbs with a usable positive in the pool.
+                if pos.is_empty() {
+                    return Err(bad(format!(
+                        "no graspable class of the pool affords {verb:?}"
+                    )));
+                }
+                let p = pos.remove(rng.random_range(0..pos.len()));
+                positive = p.clone();
+                sampled.push(p.clone());
             }
             let rest = n_sample - sampled.len();
-            let mut others: Vec<&String> = pool
+            let mut others: Vec<&String> = usable
                 .iter()
+                .copied()
                 .filter(|c| !sampled.contains(c))
-                .filter(|c| {
-                    eps.candidates == Candidates::OneOrMore
-                        || !lib.get(c).is_ok_and(|k| k.verbs.contains(&verb))
-                })
+                .filter(|c| eps.candidates == Candidates::OneOrMore || !affords(lib, c, &verb))
                 .collect();
             others.sort();
             others.dedup();
