@@ -9,7 +9,7 @@ use handme::assets::ObjectLibrary;
 use handme::bench::{self, BenchConfig, EpisodeRecord, RetrieverSpec, Shard};
 use serde_json::Value;
 
-use crate::common::root;
+use crate::common::{handme, root};
 
 fn small_scene() -> PathBuf {
     root().join("tests/fixtures/bench/small.toml")
@@ -48,18 +48,6 @@ fn untimed(path: &Path) -> Vec<Value> {
             v
         })
         .collect()
-}
-
-fn handme(args: &[&str]) -> (i32, Value, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_handme"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("the handme binary runs");
-    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    let json = serde_json::from_str(stdout.trim()).unwrap_or(Value::Null);
-    (out.status.code().unwrap_or(-1), json, stderr)
 }
 
 const RECORD_FIELDS: &[&str] = &[

@@ -3,21 +3,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use serde_json::Value;
-
-use crate::common::root;
-
-fn handme(args: &[&str]) -> (i32, Value, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_handme"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("the handme binary runs");
-    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    let json = serde_json::from_str(stdout.trim()).unwrap_or(Value::Null);
-    (out.status.code().unwrap_or(-1), json, stderr)
-}
+use crate::common::{handme, root};
 
 #[test]
 fn bundled_scenes_objects_and_robots_validate() {

@@ -18,3 +18,17 @@ pub fn shared() -> Option<PathBuf> {
         None
     }
 }
+
+/// Runs the `handme` binary in the project root: exit code, stdout parsed as JSON (`Null`
+/// when it is not JSON) and stderr.
+pub fn handme(args: &[&str]) -> (i32, serde_json::Value, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_handme"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("the handme binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let json = serde_json::from_str(stdout.trim()).unwrap_or(serde_json::Value::Null);
+    (out.status.code().unwrap_or(-1), json, stderr)
+}
