@@ -18,6 +18,7 @@ fn bench(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("render");
     g.sample_size(20);
+    g.measurement_time(std::time::Duration::from_secs(4));
     g.bench_function("frame_640x480_rgb_depth_seg", |b| {
         b.iter(|| p.renderer.render(&p.scene, &p.camera).map(|f| f.width))
     });
@@ -29,6 +30,21 @@ fn bench(c: &mut Criterion) {
                 .map(|(_, c)| c.len())
         })
     });
+    // The stages of `render_with_crops` alone, to see where its time goes.
+    g.bench_function("unoccluded_pixel_counts", |b| {
+        b.iter(|| {
+            p.renderer
+                .unoccluded_pixel_counts(&p.scene, &p.camera)
+                .map(|m| m.len())
+        })
+    });
+    if let Ok(frame) = p.renderer.render(&p.scene, &p.camera)
+        && let Ok(unoccluded) = p.renderer.unoccluded_pixel_counts(&p.scene, &p.camera)
+    {
+        g.bench_function("crops_from_frame", |b| {
+            b.iter(|| handme::render::crops_from_frame(&frame, &unoccluded, &crops).map(|c| c.len()))
+        });
+    }
     g.finish();
 }
 

@@ -7,9 +7,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 rounds="${1:-2}"
 peers=../shared/peers
-cargo build --release --quiet
+[ -n "${HANDME_BIN:-}" ] || cargo build --release --quiet
+# Honour CARGO_TARGET_DIR (a shared build cache) like cargo does; HANDME_BIN overrides both
+# (e.g. a saved baseline binary to compare against in the same run).
+bin="${HANDME_BIN:-${CARGO_TARGET_DIR:-target}/release/handme}"
 for i in $(seq "$rounds"); do
   echo "{\"round\": $i, \"who\": \"pybullet\", \"result\": $(python "$peers/pybullet_scene.py" --frames 5)}"
   echo "{\"round\": $i, \"who\": \"mujoco\", \"result\": $(MUJOCO_GL=egl python "$peers/mujoco_scene.py")}"
-  echo "{\"round\": $i, \"who\": \"handme\", \"result\": $(target/release/handme perf --json)}"
+  echo "{\"round\": $i, \"who\": \"handme\", \"result\": $("$bin" perf --json --episodes 0)}"
 done

@@ -51,6 +51,25 @@ impl ReadbackLayout {
         }
         out
     }
+
+    /// The rows of a padded buffer of 4-byte words (`u32` ids, `f32` depth) as a packed
+    /// vector of words in native byte order (what the GPU wrote).
+    pub fn unpad_words<T: bytemuck::Pod>(&self, padded: &[u8]) -> Vec<T> {
+        let src = self.padded_bytes_per_row() as usize;
+        let dst = self.unpadded_bytes_per_row() as usize;
+        let mut out: Vec<T> = Vec::with_capacity(dst / 4 * self.height as usize);
+        for row in padded.chunks_exact(src).take(self.height as usize) {
+            match bytemuck::try_cast_slice::<u8, T>(&row[..dst]) {
+                Ok(words) => out.extend_from_slice(words),
+                Err(_) => out.extend(
+                    row[..dst]
+                        .chunks_exact(std::mem::size_of::<T>())
+                        .map(bytemuck::pod_read_unaligned::<T>),
+                ),
+            }
+        }
+        out
+    }
 }
 
 #[cfg(test)]

@@ -185,6 +185,9 @@ pub struct Renderer {
     meshes: Vec<GpuMesh>,
     textures: Vec<(Arc<Texture>, wgpu::TextureView)>,
     targets: HashMap<(u32, u32), Targets>,
+    /// Readback of the per-object id rectangles of [`Self::unoccluded_pixel_counts`], kept
+    /// across calls (grown as needed).
+    solo_rb: Option<wgpu::Buffer>,
     last_timings: RenderTimings,
 }
 
@@ -686,6 +689,7 @@ impl Renderer {
             meshes: Vec::new(),
             textures: Vec::new(),
             targets: HashMap::new(),
+            solo_rb: None,
             last_timings: RenderTimings::default(),
         })
     }
@@ -1458,17 +1462,18 @@ impl Renderer {
         );
     }
 
-    /// Submits the encoder, maps the buffers and returns their bytes (padded rows).
-    fn submit_and_read(
+    /// Submits the encoder and maps the first `len` bytes of each buffer for reading (one
+    /// wait for the GPU); the caller reads them with `get_mapped_range(..len)` and unmaps.
+    fn submit_and_map(
         &self,
         encoder: wgpu::CommandEncoder,
-        buffers: &[&wgpu::Buffer],
-    ) -> Result<Vec<Vec<u8>>, RenderError> {
+        buffers: &[(&wgpu::Buffer, u64)],
+    ) -> Result<(), RenderError> {
         let index = self.gpu.queue.submit([encoder.finish()]);
         let (tx, rx) = mpsc::channel();
-        for (k, b) in buffers.iter().enumerate() {
+        for (k, &(b, len)) in buffers.iter().enumerate() {
             let tx = tx.clone();
-            b.map_async(wgpu::MapMode::Read, .., move |r| {
+            b.map_async(wgpu::MapMode::Read, ..len, move |r| {
                 let _ = tx.send((k, r));
             });
         }
@@ -1497,18 +1502,33 @@ impl Renderer {
                 }
             }
         }
-        let mut out = Vec::with_capacity(buffers.len());
-        for b in buffers {
-            let bytes = b
-                .get_mapped_range(..)
-                .map_err(|e| RenderError::Readback {
-                    message: format!("reading mapped buffer: {e}"),
-                })?
-                .to_vec();
-            b.unmap();
-            out.push(bytes);
+        Ok(())
+    }
+
+    /// Runs `read` on the first `len` mapped bytes of `buffer`, then unmaps it (also when the
+    /// range cannot be read).
+    fn read_mapped<T>(
+        buffer: &wgpu::Buffer,
+        len: u64,
+        read: impl FnOnce(&[u8]) -> T,
+    ) -> Result<T, RenderError> {
+        let out = match buffer.get_mapped_range(..len) {
+            Ok(view) => Ok(read(&view)),
+            Err(e) => Err(RenderError::Readback {
+                message: format!("reading mapped buffer: {e}"),
+            }),
+        };
+        buffer.unmap();
+        out
+    }
+
+    /// Layout of a `w x h` rectangle of a 4-byte-per-pixel texture in a readback buffer.
+    fn rect_layout(width: u32, height: u32) -> ReadbackLayout {
+        ReadbackLayout {
+            width,
+            height,
+            bytes_per_pixel: 4,
         }
-        Ok(out)
     }
 
     /// Renders views into the target of the given size and reads back colour (RGB), ids and
@@ -1540,18 +1560,24 @@ impl Renderer {
         Self::copy(&mut encoder, &t.id, &t.id_rb, &layout, 0);
         Self::copy(&mut encoder, &t.depth, &t.depth_rb, &layout, 0);
         let t1 = Instant::now();
-        let bytes = self.submit_and_read(encoder, &[&t.colour_rb, &t.id_rb, &t.depth_rb])?;
-        let t2 = Instant::now();
-        // Conversions through optimised dependencies (this crate may be built without
-        // optimisation in tests).
-        let rgba = image::RgbaImage::from_raw(width, height, layout.unpad(&bytes[0])).ok_or_else(
-            || RenderError::Readback {
-                message: format!("colour readback does not match {width}x{height}"),
-            },
+        let len = layout.buffer_size();
+        self.submit_and_map(
+            encoder,
+            &[(&t.colour_rb, len), (&t.id_rb, len), (&t.depth_rb, len)],
         )?;
+        let t2 = Instant::now();
+        // Straight from the mapped rows (no copy of the padded buffers); the RGBA to RGB
+        // conversion goes through an optimised dependency (this crate may be built without
+        // optimisation in tests).
+        let rgba = Self::read_mapped(&t.colour_rb, len, |b| layout.unpad(b))?;
+        let rgba = image::RgbaImage::from_raw(width, height, rgba).ok_or_else(|| {
+            RenderError::Readback {
+                message: format!("colour readback does not match {width}x{height}"),
+            }
+        })?;
         let rgb = image::DynamicImage::ImageRgba8(rgba).to_rgb8().into_raw();
-        let ids: Vec<u32> = bytemuck::pod_collect_to_vec(&layout.unpad(&bytes[1]));
-        let depth_m: Vec<f32> = bytemuck::pod_collect_to_vec(&layout.unpad(&bytes[2]));
+        let ids: Vec<u32> = Self::read_mapped(&t.id_rb, len, |b| layout.unpad_words(b))?;
+        let depth_m: Vec<f32> = Self::read_mapped(&t.depth_rb, len, |b| layout.unpad_words(b))?;
         let frame = Frame::from_parts(width, height, rgb, depth_m, ids);
         self.last_timings = RenderTimings {
             encode_s: (t1 - t0).as_secs_f64(),
@@ -1615,44 +1641,90 @@ impl Renderer {
             shadow_tile: [0, 0, s, s],
         };
         let plans = self.prepare(std::slice::from_ref(&view));
+        // Only each object's projected bounds are drawn, resolved, copied and counted; the
+        // rectangles are packed into one readback buffer kept across calls.
+        let rects: Vec<Option<[u32; 4]>> = ids
+            .iter()
+            .map(|&id| self.screen_rect(camera, &scene.items, id))
+            .collect();
+        let mut offsets = Vec::with_capacity(ids.len());
+        let mut size = 0u64;
+        for rect in &rects {
+            offsets.push(size);
+            if let Some([_, _, rw, rh]) = *rect {
+                size += Self::rect_layout(rw, rh).buffer_size();
+            }
+        }
+        if size == 0 {
+            return Ok(ids.into_iter().map(|id| (id, 0)).collect());
+        }
+        if self.solo_rb.as_ref().is_none_or(|b| b.size() < size) {
+            self.solo_rb = Some(self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("solo ids"),
+                size: size.next_power_of_two(),
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            }));
+        }
         let t = &self.targets[&(w, h)];
-        let layout = t.layout();
-        let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("solo ids"),
-            size: layout.buffer_size() * ids.len() as u64,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
+        let Some(buffer) = self.solo_rb.as_ref() else {
+            return Err(RenderError::Readback {
+                message: "the solo-id readback buffer is missing".into(),
+            });
+        };
         let mut encoder = self
             .gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("unoccluded"),
             });
-        for (k, &id) in ids.iter().enumerate() {
-            // Only the object's projected bounds need drawing and resolving.
-            let rect = self.screen_rect(camera, &scene.items, id);
-            let Some(rect) = rect else { continue };
+        for ((&id, rect), &offset) in ids.iter().zip(&rects).zip(&offsets) {
+            let Some(rect) = *rect else { continue };
             self.encode_id_only(&mut encoder, t, &view, &plans[0], id, rect);
             self.encode_resolve(&mut encoder, t, Some(rect));
-            Self::copy(
-                &mut encoder,
-                &t.id,
-                &buffer,
-                &layout,
-                layout.buffer_size() * k as u64,
+            let [x, y, rw, rh] = rect;
+            encoder.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &t.id,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d { x, y, z: 0 },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer,
+                    layout: Self::rect_layout(rw, rh).buffer_layout(offset),
+                },
+                wgpu::Extent3d {
+                    width: rw,
+                    height: rh,
+                    depth_or_array_layers: 1,
+                },
             );
         }
-        let bytes = self.submit_and_read(encoder, &[&buffer])?;
-        let per = layout.buffer_size() as usize;
-        let mut out = BTreeMap::new();
-        for (k, &id) in ids.iter().enumerate() {
-            let img = layout.unpad(&bytes[0][k * per..(k + 1) * per]);
-            let img: Vec<u32> = bytemuck::pod_collect_to_vec(&img);
-            let n = img.iter().filter(|&&v| v == id).count();
-            out.insert(id, n as u64);
-        }
-        Ok(out)
+        self.submit_and_map(encoder, &[(buffer, size)])?;
+        Self::read_mapped(buffer, size, |data| {
+            let mut out = BTreeMap::new();
+            for ((&id, rect), &offset) in ids.iter().zip(&rects).zip(&offsets) {
+                let n = match *rect {
+                    None => 0,
+                    Some([_, _, rw, rh]) => {
+                        let l = Self::rect_layout(rw, rh);
+                        let start = offset as usize;
+                        let region = &data[start..start + l.buffer_size() as usize];
+                        let want = id.to_ne_bytes();
+                        region
+                            .chunks_exact(l.padded_bytes_per_row() as usize)
+                            .flat_map(|row| {
+                                row[..l.unpadded_bytes_per_row() as usize].chunks_exact(4)
+                            })
+                            .filter(|px| *px == want)
+                            .count() as u64
+                    }
+                };
+                out.insert(id, n);
+            }
+            out
+        })
     }
 
     /// The pixel rectangle `x, y, w, h` that bounds the projection of the items with `id`
