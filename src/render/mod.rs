@@ -25,7 +25,7 @@
 //! 1. Shadow: depth-only pass from the key light (orthographic, fitted to the scene bounds)
 //!    into a shadow atlas (one tile per view in batch rendering).
 //! 2. Main (4x MSAA): colour (`Rgba8UnormSrgb`, resolved), id (`R32Float`, exact integers),
-//!    depth (`Depth32Float`). Lambert + Blinn-Phong key light with 3x3 PCF shadows, hemisphere
+//!    depth (`Depth32Float`). Lambert + Blinn-Phong key light with 2x2 PCF shadows, hemisphere
 //!    ambient, base colour times an optional sRGB texture (mipmapped).
 //! 3. Resolve: ids (sample majority) into `R32Uint`, depth into `R32Float` metres.
 //! 4. Copies into mappable buffers with 256-byte row padding ([`ReadbackLayout`]).

@@ -66,17 +66,14 @@ fn shadow_factor(world: vec3<f32>, n: vec3<f32>) -> f32 {
     if (any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) || ndc.z > 1.0) {
         return 1.0;
     }
-    // 4 bilinear comparison taps at half-texel offsets: a smooth 3x3-texel footprint.
+    // One bilinear comparison tap (2x2-texel PCF). Four taps at half-texel offsets (a 3x3
+    // footprint) cost about a sixth of the frame on a CPU adapter and changed the golden
+    // image by a mean 0.005 levels, so the single tap stays.
     let texel = fu.shadow.x;
     let lo = fu.shadow_rect.xy + vec2<f32>(texel);
     let hi = fu.shadow_rect.xy + fu.shadow_rect.zw - vec2<f32>(texel);
     let centre = fu.shadow_rect.xy + uv * fu.shadow_rect.zw;
-    var lit = 0.0;
-    for (var k = 0; k < 4; k++) {
-        let o = vec2<f32>(f32(k & 1) - 0.5, f32(k >> 1u) - 0.5) * texel;
-        lit += textureSampleCompareLevel(shadow_map, shadow_samp, clamp(centre + o, lo, hi), ndc.z);
-    }
-    return lit / 4.0;
+    return textureSampleCompareLevel(shadow_map, shadow_samp, clamp(centre, lo, hi), ndc.z);
 }
 
 struct FOut {

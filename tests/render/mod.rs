@@ -531,6 +531,10 @@ fn golden_image_matches() {
         .unwrap_or_else(|e| panic!("{}: {e} (HANDME_BLESS=1 writes it)", path.display()))
         .to_rgb8();
     let (mad, frac) = image_diff(&f.rgb, &golden, 24);
+    eprintln!(
+        "golden: mean abs diff {mad:.3}, {:.2}% of pixels beyond 24 levels",
+        frac * 100.0
+    );
     // Different rasterisers (lavapipe versions, GPUs) differ at edges and in shadow PCF;
     // a wrong projection, light or material moves far more than this.
     assert!(
