@@ -42,7 +42,9 @@ fn bench(c: &mut Criterion) {
         && let Ok(unoccluded) = p.renderer.unoccluded_pixel_counts(&p.scene, &p.camera)
     {
         g.bench_function("crops_from_frame", |b| {
-            b.iter(|| handme::render::crops_from_frame(&frame, &unoccluded, &crops).map(|c| c.len()))
+            b.iter(|| {
+                handme::render::crops_from_frame(&frame, &unoccluded, &crops).map(|c| c.len())
+            })
         });
     }
     g.finish();
