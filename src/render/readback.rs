@@ -102,4 +102,22 @@ mod tests {
         assert_eq!(un[400], 7);
         assert_eq!(un[401], 8);
     }
+
+    #[test]
+    fn unpad_words_drops_the_padding_of_each_row() {
+        let l = ReadbackLayout {
+            width: 3,
+            height: 2,
+            bytes_per_pixel: 4,
+        };
+        let mut padded = vec![0xffu8; l.buffer_size() as usize];
+        for r in 0..2u32 {
+            for x in 0..3u32 {
+                let at = (r * l.padded_bytes_per_row() + x * 4) as usize;
+                padded[at..at + 4].copy_from_slice(&(r * 10 + x).to_ne_bytes());
+            }
+        }
+        let words: Vec<u32> = l.unpad_words(&padded);
+        assert_eq!(words, vec![0, 1, 2, 10, 11, 12]);
+    }
 }
