@@ -51,6 +51,25 @@ impl ReadbackLayout {
         }
         out
     }
+
+    /// The rows of a padded buffer of 4-byte words (`u32` ids, `f32` depth) as a packed
+    /// vector of words in native byte order (what the GPU wrote).
+    pub fn unpad_words<T: bytemuck::Pod>(&self, padded: &[u8]) -> Vec<T> {
+        let src = self.padded_bytes_per_row() as usize;
+        let dst = self.unpadded_bytes_per_row() as usize;
+        let mut out: Vec<T> = Vec::with_capacity(dst / 4 * self.height as usize);
+        for row in padded.chunks_exact(src).take(self.height as usize) {
+            match bytemuck::try_cast_slice::<u8, T>(&row[..dst]) {
+                Ok(words) => out.extend_from_slice(words),
+                Err(_) => out.extend(
+                    row[..dst]
+                        .chunks_exact(std::mem::size_of::<T>())
+                        .map(bytemuck::pod_read_unaligned::<T>),
+                ),
+            }
+        }
+        out
+    }
 }
 
 #[cfg(test)]
@@ -82,5 +101,23 @@ mod tests {
         assert_eq!(un.len(), 1200);
         assert_eq!(un[400], 7);
         assert_eq!(un[401], 8);
+    }
+
+    #[test]
+    fn unpad_words_drops_the_padding_of_each_row() {
+        let l = ReadbackLayout {
+            width: 3,
+            height: 2,
+            bytes_per_pixel: 4,
+        };
+        let mut padded = vec![0xffu8; l.buffer_size() as usize];
+        for r in 0..2u32 {
+            for x in 0..3u32 {
+                let at = (r * l.padded_bytes_per_row() + x * 4) as usize;
+                padded[at..at + 4].copy_from_slice(&(r * 10 + x).to_ne_bytes());
+            }
+        }
+        let words: Vec<u32> = l.unpad_words(&padded);
+        assert_eq!(words, vec![0, 1, 2, 10, 11, 12]);
     }
 }
