@@ -13,6 +13,7 @@ peers=../shared/peers
 bin="${HANDME_BIN:-${CARGO_TARGET_DIR:-target}/release/handme}"
 for i in $(seq "$rounds"); do
   echo "{\"round\": $i, \"who\": \"pybullet\", \"result\": $(python "$peers/pybullet_scene.py" --frames 5)}"
+  echo "{\"round\": $i, \"who\": \"pybullet-egl\", \"result\": $(python "$peers/pybullet_scene.py" --frames 5 --egl | grep "^{\"peer")}"
   echo "{\"round\": $i, \"who\": \"mujoco\", \"result\": $(MUJOCO_GL=egl python "$peers/mujoco_scene.py")}"
   echo "{\"round\": $i, \"who\": \"handme\", \"result\": $("$bin" perf --json --episodes 0)}"
 done
