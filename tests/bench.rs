@@ -79,7 +79,7 @@ const RECORD_FIELDS: &[&str] = &[
 #[test]
 fn an_embedding_episode_completes_with_every_field() {
     let out = tmp_dir("e2e");
-    let model = bench::default_model_dir();
+    let model = handme::model::bundled_model_dir();
     let cfg = config(&out, RetrieverSpec::Embedding { model_dir: model }, 1, 1);
     let res = run(&cfg);
     assert_eq!(res.records.len(), 1);

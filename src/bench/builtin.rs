@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::assets::RobotModel;
 use crate::grasp::{GraspConfig, GraspError, GraspOutcome, GraspTarget, grasp_object};
-use crate::model::EmbeddingModel;
+use crate::model::{EmbeddingModel, fnv1a};
 use crate::sim::{World, derive_seed};
 
 use super::error::BenchError;
@@ -114,13 +114,6 @@ impl Retriever for EmbeddingRetriever {
     }
 }
 
-/// FNV-1a of a string: a stable hash (unlike `std`'s) for per-episode seeds.
-fn fnv1a(s: &str) -> u64 {
-    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
 /// Uniform random scores, seeded by the run seed and the episode id (so they do not depend
 /// on which worker runs the episode).
 pub struct RandomRetriever {
@@ -140,8 +133,11 @@ impl Retriever for RandomRetriever {
     }
 
     fn score(&mut self, obs: &Observation, _truth: &[bool]) -> Result<Vec<f64>, PolicyError> {
-        let mut rng =
-            ChaCha8Rng::seed_from_u64(derive_seed(self.seed, 0x7a4d, fnv1a(&obs.episode_id)));
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(
+            self.seed,
+            0x7a4d,
+            fnv1a(obs.episode_id.as_bytes()),
+        ));
         Ok(obs.candidates.iter().map(|_| rng.random::<f64>()).collect())
     }
 }

@@ -324,13 +324,11 @@ fn rel_string(p: &Path) -> String {
         .join("/")
 }
 
-/// A record of an episode that stopped before retrieval.
-fn failed_record(
+/// The record of an episode before its outcome is known: nothing chosen, no failure.
+fn base_record(
     spec: &EpisodeSpec,
     retriever: &str,
     grasper: &str,
-    reason: &str,
-    detail: String,
     timing: Timing,
 ) -> EpisodeRecord {
     EpisodeRecord {
@@ -353,10 +351,26 @@ fn failed_record(
         grasp: None,
         grasp_success: false,
         end_to_end_success: false,
-        failure: Some(reason.to_string()),
-        failure_detail: detail,
+        failure: None,
+        failure_detail: String::new(),
         sim_s: 0.0,
         timing,
+    }
+}
+
+/// A record of an episode that stopped before retrieval.
+fn failed_record(
+    spec: &EpisodeSpec,
+    retriever: &str,
+    grasper: &str,
+    reason: &str,
+    detail: String,
+    timing: Timing,
+) -> EpisodeRecord {
+    EpisodeRecord {
+        failure: Some(reason.to_string()),
+        failure_detail: detail,
+        ..base_record(spec, retriever, grasper, timing)
     }
 }
 
@@ -510,9 +524,8 @@ pub fn run_episode(
     }
     timing.render_s = t.elapsed().as_secs_f64();
 
-    let mut rec = failed_record(spec, &rname, &gname, "", String::new(), timing.clone());
+    let mut rec = base_record(spec, &rname, &gname, timing);
     rec.truth = truth_names;
-    rec.failure = None;
     if candidates.is_empty() {
         rec.candidates = records;
         rec.failure = Some("no_visible_candidates".into());
@@ -583,11 +596,7 @@ pub fn run_episode(
         &mut world,
         ctx.robot,
         scene.robot.world_from_base(),
-        GraspTarget {
-            index: p.index,
-            class_id: &p.class_id,
-            visual: &p.instance.visual,
-        },
+        GraspTarget::from(p),
         grasp_seed,
     );
     let grasp_wall = t.elapsed().as_secs_f64();

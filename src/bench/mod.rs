@@ -34,6 +34,5 @@ pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
 pub use report::{write_atomic, write_report_html, write_summary_files};
 pub use runner::{
     BenchConfig, MANIFEST_FILE, Manifest, ManifestScene, POLICY_LOG_FILE, ProgressFn, RESULTS_FILE,
-    RunOutput, Shard, Suite, default_model_dir, default_suite, load_suite, merge, read_results,
-    results_text, run,
+    RunOutput, Shard, Suite, default_suite, load_suite, merge, read_results, results_text, run,
 };

@@ -12,6 +12,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::assets::{ObjectLibrary, RobotModel};
+use crate::model::{bundled_model_dir, fnv1a};
 use crate::render::{AdapterChoice, CropConfig, CropMode, RenderConfig, Renderer};
 use crate::scene::{Scene, load_scene};
 
@@ -109,14 +110,6 @@ pub struct BenchConfig {
     pub adapter: AdapterChoice,
 }
 
-/// The bundled model folder: `$HANDME_MODEL`, else the crate's `models/default`.
-pub fn default_model_dir() -> PathBuf {
-    match std::env::var_os("HANDME_MODEL") {
-        Some(d) if !d.is_empty() => PathBuf::from(d),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default"),
-    }
-}
-
 /// The default suite: every scene in the crate's `scenes/` folder, by name.
 pub fn default_suite() -> Result<Vec<PathBuf>, BenchError> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
@@ -138,7 +131,7 @@ impl BenchConfig {
             episodes_per_scene: None,
             seed: 0,
             retriever: RetrieverSpec::Embedding {
-                model_dir: default_model_dir(),
+                model_dir: bundled_model_dir(),
             },
             policy_timeout_s: 10.0,
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -156,10 +149,7 @@ impl BenchConfig {
 
 /// FNV-1a of bytes, as a hex digest of files in the manifest.
 fn digest(bytes: &[u8]) -> String {
-    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    });
-    format!("{h:016x}")
+    format!("{:016x}", fnv1a(bytes))
 }
 
 /// One scene of a run's manifest.
@@ -390,19 +380,16 @@ pub struct RunOutput {
 /// Progress after each episode: done, total, the record.
 pub type ProgressFn<'a> = dyn Fn(usize, usize, &EpisodeRecord) + Sync + 'a;
 
-fn make_retriever(cfg: &BenchConfig, worker: usize) -> Result<Box<dyn Retriever>, BenchError> {
+fn make_retriever(cfg: &BenchConfig) -> Result<Box<dyn Retriever>, BenchError> {
     Ok(match &cfg.retriever {
         RetrieverSpec::Embedding { model_dir } => Box::new(EmbeddingRetriever::load(model_dir)?),
         RetrieverSpec::Random => Box::new(RandomRetriever::new(cfg.seed)),
         RetrieverSpec::Oracle => Box::new(OracleRetriever),
-        RetrieverSpec::External { command } => {
-            let _ = worker;
-            Box::new(ExternalRetriever::new(
-                command,
-                cfg.policy_timeout_s,
-                Some(cfg.out.join(POLICY_LOG_FILE)),
-            )?)
-        }
+        RetrieverSpec::External { command } => Box::new(ExternalRetriever::new(
+            command,
+            cfg.policy_timeout_s,
+            Some(cfg.out.join(POLICY_LOG_FILE)),
+        )?),
     })
 }
 
@@ -570,7 +557,7 @@ pub fn run(
     let mut adapter = String::new();
     let mut first_error: Option<BenchError> = None;
     std::thread::scope(|s| {
-        for worker in 0..jobs {
+        for _ in 0..jobs {
             let tx = tx.clone();
             let (todo, next, suite, restarts) = (&todo, &next, &suite, &restarts);
             s.spawn(move || {
@@ -578,7 +565,7 @@ pub fn run(
                     if next.load(Ordering::SeqCst) >= todo.len() {
                         return Ok(());
                     }
-                    let mut retriever = make_retriever(cfg, worker)?;
+                    let mut retriever = make_retriever(cfg)?;
                     let mut grasper = ScriptedGrasper::default();
                     let mut renderers: Vec<((u64, u64), Renderer)> = Vec::new();
                     loop {
@@ -883,8 +870,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summar
     }
     std::fs::create_dir_all(out).map_err(|e| BenchError::io(out, e))?;
     // The episodes' files (crops, frames), so that the merged report shows them.
-    for (i, d) in &shards {
-        let _ = i;
+    for d in shards.values() {
         copy_tree(&d.join("episodes"), &out.join("episodes"))?;
     }
     let records: Vec<EpisodeRecord> = records.into_values().collect();

@@ -7,12 +7,11 @@ use std::time::Instant;
 
 use anyhow::anyhow;
 
-use handme::assets::ObjectLibrary;
 use handme::bench::{self, BenchConfig, BenchError, EpisodeRecord, RetrieverSpec, Shard};
 use handme::render::{AdapterChoice, CropMode};
 
 use super::render::CropModeArg;
-use super::{CliError, Outcome};
+use super::{CliError, Outcome, library};
 
 /// The options of `handme bench`.
 #[derive(Debug)]
@@ -90,17 +89,12 @@ fn shard(arg: &Option<String>) -> Result<Option<Shard>, CliError> {
     }
 }
 
-fn library() -> Result<ObjectLibrary, CliError> {
-    ObjectLibrary::bundled().map_err(CliError::internal)
-}
-
 fn pct(x: f64) -> String {
     format!("{:.1}%", 100.0 * x)
 }
 
 /// Runs `bench`.
 pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
-    let t0 = Instant::now();
     let mut cfg = BenchConfig::defaults(args.out.clone()).map_err(CliError::internal)?;
     if !args.scenes.is_empty() {
         cfg.scenes = args.scenes.clone();
@@ -120,7 +114,10 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
     }
     cfg.episodes_per_scene = args.episodes;
     cfg.seed = args.seed;
-    let model_dir = args.model.clone().unwrap_or_else(bench::default_model_dir);
+    let model_dir = args
+        .model
+        .clone()
+        .unwrap_or_else(handme::model::bundled_model_dir);
     cfg.retriever = RetrieverSpec::parse(&args.retriever, &model_dir).map_err(bench_error)?;
     if let Some(j) = args.jobs {
         cfg.jobs = j;
@@ -178,7 +175,6 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
         }
     };
     let out = bench::run(&cfg, &lib, &progress).map_err(bench_error)?;
-    let _ = t0;
     if out.policy_restarts > 0 {
         eprintln!(
             "the external policy was restarted {} time(s); its stderr is in {}",

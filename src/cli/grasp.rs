@@ -6,11 +6,10 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use handme::assets::ObjectLibrary;
 use handme::grasp::{self, GraspConfig, GraspError};
 use handme::scene;
 
-use super::{CliError, Outcome};
+use super::{CliError, Outcome, library};
 
 fn classify(e: GraspError) -> CliError {
     match e {
@@ -19,10 +18,6 @@ fn classify(e: GraspError) -> CliError {
         | GraspError::InvalidArgument { .. } => CliError::user(e),
         _ => CliError::internal(e),
     }
-}
-
-fn library() -> Result<ObjectLibrary, CliError> {
-    ObjectLibrary::bundled().map_err(CliError::internal)
 }
 
 /// Runs `grasp`.

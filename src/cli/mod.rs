@@ -17,6 +17,19 @@ use clap::{Parser, Subcommand};
 
 pub use output::{CliError, Outcome};
 
+/// The bundled object library. Its failing is handme's fault (exit 2), unless
+/// `HANDME_OBJECTS` points at the user's own folder (exit 1).
+pub fn library() -> Result<handme::assets::ObjectLibrary, CliError> {
+    use handme::assets::ObjectLibrary;
+    ObjectLibrary::bundled().map_err(|e| {
+        if std::env::var_os(ObjectLibrary::ENV_DIR).is_some() {
+            CliError::user(e)
+        } else {
+            CliError::internal(e)
+        }
+    })
+}
+
 /// handme: a benchmark in which a simulated KUKA iiwa fetches objects asked for by their use.
 #[derive(Debug, Parser)]
 #[command(name = "handme", version, about, long_about = None)]

@@ -7,22 +7,14 @@ use std::time::Instant;
 use anyhow::anyhow;
 use serde_json::{Value, json};
 
-use handme::assets::{ObjectLibrary, discover_ycb, ycb_root};
+use handme::assets::{discover_ycb, ycb_root};
 use handme::model::{
     ClassRecord, CropSource, EmbeddingModel, EvalConfig, EvalSplit, ModelError, Progress,
-    RenderedCrops, Split, TrainConfig, YcbScanCrops, class_records, default_crop_cache_dir,
-    evaluate, load_train_config, train, write_contact_sheet,
+    RenderedCrops, Split, TrainConfig, YcbScanCrops, bundled_model_dir, class_records,
+    default_crop_cache_dir, evaluate, load_train_config, train, write_contact_sheet,
 };
 
-use super::{CliError, Outcome};
-
-/// The bundled model: `$HANDME_MODEL`, else the crate's `models/default`.
-pub fn bundled_model_dir() -> PathBuf {
-    match std::env::var_os("HANDME_MODEL") {
-        Some(d) if !d.is_empty() => PathBuf::from(d),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default"),
-    }
-}
+use super::{CliError, Outcome, library};
 
 /// Which YCB scans the `ycb` split evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -32,17 +24,6 @@ pub enum YcbClasses {
     /// Every scan with a proxy class (proxies of some were trained on: transfer to real
     /// scans, not to unseen classes).
     All,
-}
-
-fn library() -> Result<ObjectLibrary, CliError> {
-    // The bundled library failing is handme's fault; a user's HANDME_OBJECTS folder is not.
-    ObjectLibrary::bundled().map_err(|e| {
-        if std::env::var_os(ObjectLibrary::ENV_DIR).is_some() {
-            CliError::user(e)
-        } else {
-            CliError::internal(e)
-        }
-    })
 }
 
 fn model_error(e: ModelError) -> CliError {

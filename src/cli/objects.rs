@@ -5,23 +5,14 @@ use std::path::Path;
 
 use serde_json::{Value, json};
 
-use handme::assets::{self, ObjectError, ObjectLibrary};
+use handme::assets;
 
 use super::{CliError, Outcome};
-
-fn library_error(e: ObjectError) -> CliError {
-    // The bundled classes failing is handme's fault unless HANDME_OBJECTS points elsewhere.
-    if std::env::var_os(ObjectLibrary::ENV_DIR).is_some() {
-        CliError::user(e)
-    } else {
-        CliError::internal(e)
-    }
-}
 
 /// Runs `objects`. With `check`, every class is built and checked; with `assets`, classes
 /// whose YCB scan is present are listed with source `ycb`, and scans without a class too.
 pub fn run(check: bool, assets_dir: Option<&Path>) -> Result<Outcome, CliError> {
-    let lib = ObjectLibrary::bundled().map_err(library_error)?;
+    let lib = super::library()?;
     let scans: BTreeMap<String, assets::YcbEntry> = match assets_dir {
         Some(dir) => assets::discover_ycb(&assets::ycb_root(dir))
             .map_err(CliError::user)?

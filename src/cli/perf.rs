@@ -4,13 +4,12 @@ use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
-use handme::assets::ObjectLibrary;
 use handme::bench;
 use handme::render::{self, RenderConfig};
 use handme::scene;
 use handme::sim;
 
-use super::{CliError, Outcome};
+use super::{CliError, Outcome, library};
 
 /// The bundled reference scene.
 pub fn reference_scene() -> PathBuf {
@@ -28,7 +27,7 @@ pub fn run(
 ) -> Result<Outcome, CliError> {
     let path = scene_path.unwrap_or_else(reference_scene);
     let scene = scene::load_scene(&path).map_err(CliError::user)?;
-    let lib = ObjectLibrary::bundled().map_err(CliError::internal)?;
+    let lib = library()?;
     let mut rounds = Vec::new();
     for _ in 0..repeats.max(1) {
         let sps =

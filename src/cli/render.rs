@@ -7,13 +7,12 @@ use std::time::Instant;
 use anyhow::anyhow;
 use serde_json::{Value, json};
 
-use handme::assets::ObjectLibrary;
 use handme::render::{
     self, AdapterChoice, CropConfig, CropMode, RenderConfig, RenderError, Renderer, SceneSetup,
 };
 use handme::scene;
 
-use super::{CliError, Outcome};
+use super::{CliError, Outcome, library};
 
 /// What a crop shows (`--crop-mode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -57,16 +56,6 @@ fn render_error(e: RenderError) -> CliError {
         RenderError::Setup { .. } | RenderError::NoAdapter { .. } => CliError::user(e),
         _ => CliError::internal(e),
     }
-}
-
-fn library() -> Result<ObjectLibrary, CliError> {
-    ObjectLibrary::bundled().map_err(|e| {
-        if std::env::var_os(ObjectLibrary::ENV_DIR).is_some() {
-            CliError::user(e)
-        } else {
-            CliError::internal(e)
-        }
-    })
 }
 
 fn write_err(path: &Path, e: impl std::fmt::Display) -> CliError {

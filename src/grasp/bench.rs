@@ -82,11 +82,7 @@ pub fn grasp_in_scene(
         &mut world,
         &model,
         scene.robot.world_from_base(),
-        GraspTarget {
-            index: p.index,
-            class_id: &p.class_id,
-            visual: &p.instance.visual,
-        },
+        GraspTarget::from(p),
         cfg,
         seed,
     )
@@ -265,11 +261,7 @@ pub fn grasp_bench(
                 &mut world,
                 &model,
                 world_from_base,
-                GraspTarget {
-                    index: p.index,
-                    class_id: &p.class_id,
-                    visual: &p.instance.visual,
-                },
+                GraspTarget::from(p),
                 cfg,
                 trial_seed,
             )?;

@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
 use crate::assets::{Mesh, RobotModel};
-use crate::sim::{BodyRef, SimError, World};
+use crate::sim::{BodyRef, PlacedObject, SimError, World};
 
 use super::collision::{CollisionModel, ObstacleId};
 use super::error::GraspError;
@@ -284,6 +284,17 @@ pub struct GraspTarget<'a> {
     pub class_id: &'a str,
     /// Its visual meshes in the object frame (the surface grasps are synthesised from).
     pub visual: &'a [Mesh],
+}
+
+impl<'a> From<&'a PlacedObject> for GraspTarget<'a> {
+    /// An object of a scene world ([`World::from_scene`]).
+    fn from(p: &'a PlacedObject) -> Self {
+        Self {
+            index: p.index,
+            class_id: &p.class_id,
+            visual: &p.instance.visual,
+        }
+    }
 }
 
 /// Executes one scripted grasp of `target` in `world`, with the robot `model` standing at

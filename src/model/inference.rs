@@ -69,6 +69,14 @@ fn to_rows(t: Tensor<2>) -> Result<Vec<Vec<f32>>, ModelError> {
         .collect())
 }
 
+/// The bundled model's folder: `$HANDME_MODEL`, else the crate's `models/default`.
+pub fn bundled_model_dir() -> std::path::PathBuf {
+    match std::env::var_os("HANDME_MODEL") {
+        Some(d) if !d.is_empty() => std::path::PathBuf::from(d),
+        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default"),
+    }
+}
+
 /// The trained retrieval model with its vocabulary, ready to score crops against commands.
 #[derive(Debug)]
 pub struct EmbeddingModel {

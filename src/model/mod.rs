@@ -16,13 +16,14 @@ mod render_crops;
 mod sheet;
 mod training;
 
+pub(crate) use crops::fnv1a;
 pub use crops::{CachedCrops, CropError, CropSource, SyntheticCrops, image_to_chw};
 pub use data::{ClassRecord, DataConfig, Pair, Split, TrainingData, held_out_nouns};
 pub use error::ModelError;
 pub use eval::{
     CANDIDATES, EvalConfig, EvalExample, EvalReport, EvalSplit, Task, VerbRow, evaluate, make_tasks,
 };
-pub use inference::EmbeddingModel;
+pub use inference::{EmbeddingModel, bundled_model_dir};
 pub use model::{ImageEncoder, ImageEncoderConfig, ModelConfig, RetrievalModel, TextEncoder};
 pub use render_crops::{
     CropRenderConfig, CropStyle, RENDER_CROPS_VERSION, RenderedCrops, YcbScanCrops, class_records,

@@ -47,38 +47,9 @@ fn material(rgb: [f32; 3]) -> Material {
     }
 }
 
-/// An axis-aligned box centred at the origin, 24 vertices with face normals and UVs.
+/// An axis-aligned box centred at the origin (the library's 24-vertex box).
 fn cuboid(size: [f32; 3], rgb: [f32; 3]) -> Mesh {
-    let h = size.map(|s| s * 0.5);
-    let mut m = Mesh {
-        material: material(rgb),
-        ..Default::default()
-    };
-    // (normal axis, sign)
-    for axis in 0..3 {
-        for sign in [-1.0f32, 1.0] {
-            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-            let base = m.positions_m.len() as u32;
-            for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                let mut p = [0.0f32; 3];
-                p[axis] = sign * h[axis];
-                p[u] = a * h[u];
-                p[v] = b * h[v];
-                let mut n = [0.0f32; 3];
-                n[axis] = sign;
-                m.positions_m.push(p);
-                m.normals.push(n);
-                m.uvs.push([(a + 1.0) * 0.5, (b + 1.0) * 0.5]);
-            }
-            let quad = if sign > 0.0 {
-                [0, 1, 2, 0, 2, 3]
-            } else {
-                [0, 2, 1, 0, 3, 2]
-            };
-            m.indices.extend(quad.iter().map(|i| base + i));
-        }
-    }
-    m
+    handme::render::box_mesh(size, [rgb[0], rgb[1], rgb[2], 1.0])
 }
 
 /// A UV sphere with `2 * n * n` triangles.
