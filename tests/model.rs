@@ -10,8 +10,9 @@ use handme::lang::{
 };
 use handme::model::{
     CANDIDATES, ClassRecord, CropSource, DataConfig, EmbeddingModel, EvalConfig, EvalSplit,
-    ImageEncoderConfig, ModelConfig, ModelError, Split, SyntheticCrops, TrainConfig, TrainingData,
-    evaluate, held_out_nouns, make_tasks, train, write_contact_sheet,
+    ImageEncoderConfig, LrSchedule, ModelConfig, ModelError, Split, SyntheticCrops, TrainConfig,
+    TrainingData, apply_colour_matrix, colour_jitter_matrix, evaluate, held_out_nouns, make_tasks,
+    train, write_contact_sheet,
 };
 
 const VERBS: [&str; 8] = [
@@ -465,6 +466,112 @@ fn damaged_checkpoints_give_clear_errors() {
 }
 
 #[test]
+fn split_seed_moves_the_split_and_nothing_else_needs_it() {
+    let classes = classes();
+    let crops = SyntheticCrops::new(&classes, 32);
+    let dir = tmp_dir("split-seed");
+    let config = small_config(21, 2).with_split_seed(Some(5));
+    assert_eq!(config.split_seed(), 5);
+    assert_eq!(
+        small_config(21, 2).split_seed(),
+        21,
+        "the split follows seed by default"
+    );
+    train(&config, &classes, &crops, &dir, |_| {}).unwrap();
+    let written = Split::load(&dir.join("split.json")).unwrap();
+    assert_eq!(written, Split::new(&classes, 0.8, 5).unwrap());
+    assert_ne!(written, Split::new(&classes, 0.8, 21).unwrap());
+}
+
+#[test]
+fn lr_schedules_and_jittered_training_are_deterministic() {
+    assert_eq!(LrSchedule::Constant.rate(1e-3, 7, 10), 1e-3);
+    let cos = |step| LrSchedule::Cosine.rate(1e-3, step, 100);
+    assert!((cos(0) - 1e-3).abs() < 1e-12);
+    assert!((cos(50) - 5e-4).abs() < 1e-12);
+    assert!(cos(100).abs() < 1e-12 && cos(150).abs() < 1e-12);
+    assert!(
+        (1..100).all(|s| cos(s) < cos(s - 1)),
+        "the cosine only falls"
+    );
+
+    let classes = classes();
+    let crops = SyntheticCrops::new(&classes, 32);
+    let imgs = crops.crops("class_05", 5, 1).unwrap();
+    let mut config = small_config(21, 8).with_lr_schedule(LrSchedule::Cosine);
+    config.data.hue_jitter_deg = 60.0;
+    config.data.saturation_jitter = 0.5;
+    let scores = |name: &str, config: &TrainConfig| {
+        let dir = tmp_dir(name);
+        train(config, &classes, &crops, &dir, |_| {}).unwrap();
+        let s = EmbeddingModel::load(&dir)
+            .unwrap()
+            .score("I need an item that can pour", &imgs)
+            .unwrap();
+        s.iter().map(|x| x.to_bits()).collect::<Vec<u32>>()
+    };
+    let a = scores("jitter-a", &config);
+    assert_eq!(
+        a,
+        scores("jitter-b", &config),
+        "jitter is drawn from the seed"
+    );
+    let mut plain = config.clone();
+    plain.data.hue_jitter_deg = 0.0;
+    plain.data.saturation_jitter = 0.0;
+    assert_ne!(a, scores("jitter-c", &plain), "the jitter changed nothing");
+
+    config.data.hue_jitter_deg = 200.0;
+    let dir = tmp_dir("jitter-bad");
+    let msg = train(&config, &classes, &crops, &dir, |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("data.hue_jitter_deg") && msg.contains("200"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn colour_jitter_turns_hue_scales_saturation_and_keeps_greys() {
+    let apply = |m: &[[f32; 3]; 3], rgb: [f32; 3]| {
+        let mut v = rgb.to_vec();
+        apply_colour_matrix(&mut v, m);
+        [v[0], v[1], v[2]]
+    };
+    let close = |a: [f32; 3], b: [f32; 3]| a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5);
+    let red = [0.8, -0.4, -0.4];
+    assert!(
+        close(apply(&colour_jitter_matrix(0.0, 1.0), red), red),
+        "identity"
+    );
+    // A third of a turn takes red to green, two thirds to blue.
+    let third = 2.0 * std::f64::consts::PI / 3.0;
+    assert!(close(
+        apply(&colour_jitter_matrix(third, 1.0), red),
+        [-0.4, 0.8, -0.4]
+    ));
+    assert!(close(
+        apply(&colour_jitter_matrix(2.0 * third, 1.0), red),
+        [-0.4, -0.4, 0.8]
+    ));
+    // No saturation leaves each pixel's grey level; greys never move.
+    assert!(close(
+        apply(&colour_jitter_matrix(0.3, 0.0), red),
+        [0.0, 0.0, 0.0]
+    ));
+    for (h, s) in [(0.5, 1.3), (-2.0, 0.2), (1.0, 0.0)] {
+        let m = colour_jitter_matrix(h, s);
+        for g in [-1.0, -0.2, 0.0, 0.6, 1.0] {
+            assert!(close(apply(&m, [g, g, g]), [g, g, g]), "grey {g} moved");
+        }
+    }
+    // Results stay in [-1, 1].
+    let out = apply(&colour_jitter_matrix(0.0, 2.0), [1.0, -1.0, -1.0]);
+    assert!(out.iter().all(|x| (-1.0..=1.0).contains(x)), "{out:?}");
+}
+
+#[test]
 fn train_config_file_defaults_and_unknown_fields() {
     let dir = tmp_dir("config");
     let path = dir.join("train.json");
@@ -473,6 +580,20 @@ fn train_config_file_defaults_and_unknown_fields() {
     assert_eq!(cfg.epochs, 3);
     assert_eq!(cfg.model.joint_dim, 16);
     assert_eq!(cfg.model.hidden_dim, 64, "defaults fill the rest");
+    // A model directory written before `lr_schedule`, `split_seed` and the colour jitter
+    // existed still loads, with the defaults that reproduce how it was trained.
+    let mut old = serde_json::to_value(TrainConfig::new()).unwrap();
+    let obj = old.as_object_mut().unwrap();
+    obj.remove("lr_schedule");
+    obj.remove("split_seed");
+    let data = obj["data"].as_object_mut().unwrap();
+    data.remove("hue_jitter_deg");
+    data.remove("saturation_jitter");
+    std::fs::write(dir.join("config.json"), old.to_string()).unwrap();
+    let loaded = handme::model::load_train_config(&dir).unwrap();
+    assert_eq!(loaded.lr_schedule, LrSchedule::Constant);
+    assert_eq!(loaded.split_seed, None);
+    assert_eq!(loaded.data.hue_jitter_deg, 0.0);
     std::fs::write(&path, r#"{"model": {"joint_dims": 16}}"#).unwrap();
     let msg = TrainConfig::load_file(&path).unwrap_err().to_string();
     assert!(

@@ -175,6 +175,58 @@ pub struct DataConfig {
     /// Mirror each training crop left-right with probability 1/2 (augmentation; default: off).
     #[config(default = false)]
     pub flip: bool,
+    /// Each training crop's hue is turned by an angle drawn uniformly from this many degrees
+    /// either way (augmentation, so that the model leans less on the proxies' colours;
+    /// default: 0, off). Greys, such as the masked crops' background, do not change.
+    #[config(default = 0.0)]
+    pub hue_jitter_deg: f64,
+    /// Each training crop's saturation is scaled by a factor drawn uniformly from
+    /// `[1 - s, 1 + s]` (augmentation; default: 0, off). Greys do not change.
+    #[config(default = 0.0)]
+    pub saturation_jitter: f64,
+}
+
+/// The colour matrix that turns hue by `hue_rad` about the grey axis and scales saturation
+/// by `saturation` (both about the pixel's own grey level, so greys stay put). It acts on
+/// channel values with the same offset and scale in every channel, such as
+/// [`super::image_to_chw`]'s `[-1, 1]`.
+pub fn colour_jitter_matrix(hue_rad: f64, saturation: f64) -> [[f32; 3]; 3] {
+    // Rodrigues' rotation about the unit grey axis g = (1, 1, 1) / sqrt(3):
+    // R = cos I + sin [g]x + (1 - cos) g g^T; the chroma part (I - g g^T) is then scaled.
+    let (sin, cos) = hue_rad.sin_cos();
+    let third = 1.0 / 3.0;
+    let k = 3f64.sqrt().recip();
+    let mut m = [[0f32; 3]; 3];
+    for (r, row) in m.iter_mut().enumerate() {
+        for (c, out) in row.iter_mut().enumerate() {
+            let identity = if r == c { 1.0 } else { 0.0 };
+            // [g]x: the cross-product matrix of g.
+            let cross = match (r, c) {
+                (0, 1) | (1, 2) | (2, 0) => -k,
+                (1, 0) | (2, 1) | (0, 2) => k,
+                _ => 0.0,
+            };
+            let rotation = cos * identity + sin * cross + (1.0 - cos) * third;
+            // M = g g^T + s (R - g g^T): R keeps g g^T fixed, so this scales the chroma only.
+            *out = (third + saturation * (rotation - third)) as f32;
+        }
+    }
+    m
+}
+
+/// Applies [`colour_jitter_matrix`] `m` to a `3 x n` channel-first image in `[-1, 1]` in
+/// place, clamping the results to that range.
+pub fn apply_colour_matrix(chw: &mut [f32], m: &[[f32; 3]; 3]) {
+    let n = chw.len() / 3;
+    let (r, rest) = chw.split_at_mut(n);
+    let (g, b) = rest.split_at_mut(n);
+    for ((r, g), b) in r.iter_mut().zip(g.iter_mut()).zip(b.iter_mut()) {
+        let v = [*r, *g, *b];
+        let px = |row: &[f32; 3]| (row[0] * v[0] + row[1] * v[1] + row[2] * v[2]).clamp(-1.0, 1.0);
+        *r = px(&m[0]);
+        *g = px(&m[1]);
+        *b = px(&m[2]);
+    }
 }
 
 /// One training example: a command, a crop of a class, and whether the class affords the verb.
@@ -224,6 +276,20 @@ impl TrainingData {
                 field: "data.word_dropout".into(),
                 value: config.word_dropout.to_string(),
                 expected: "a probability in [0, 1)".into(),
+            });
+        }
+        if !(0.0..=180.0).contains(&config.hue_jitter_deg) {
+            return Err(ModelError::Config {
+                field: "data.hue_jitter_deg".into(),
+                value: config.hue_jitter_deg.to_string(),
+                expected: "degrees in [0, 180]".into(),
+            });
+        }
+        if !(0.0..=1.0).contains(&config.saturation_jitter) {
+            return Err(ModelError::Config {
+                field: "data.saturation_jitter".into(),
+                value: config.saturation_jitter.to_string(),
+                expected: "a fraction in [0, 1]".into(),
             });
         }
         if config.crops_per_class == 0 || config.pairs_per_verb == 0 {

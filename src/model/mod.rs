@@ -18,7 +18,10 @@ mod training;
 
 pub(crate) use crops::fnv1a;
 pub use crops::{CachedCrops, CropError, CropSource, SyntheticCrops, image_to_chw};
-pub use data::{ClassRecord, DataConfig, Pair, Split, TrainingData, held_out_nouns};
+pub use data::{
+    ClassRecord, DataConfig, Pair, Split, TrainingData, apply_colour_matrix, colour_jitter_matrix,
+    held_out_nouns,
+};
 pub use error::ModelError;
 pub use eval::{
     CANDIDATES, EvalConfig, EvalExample, EvalReport, EvalSplit, Task, VerbRow, evaluate, make_tasks,
@@ -30,4 +33,6 @@ pub use render_crops::{
     default_crop_cache_dir,
 };
 pub use sheet::write_contact_sheet;
-pub use training::{EpochMetrics, Progress, TrainConfig, TrainSummary, load_train_config, train};
+pub use training::{
+    EpochMetrics, LrSchedule, Progress, TrainConfig, TrainSummary, load_train_config, train,
+};

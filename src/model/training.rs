@@ -16,12 +16,12 @@ use serde::Serialize;
 
 use super::crops::{CropError, fnv1a};
 use super::data::sub_seed;
-use super::error::{read_json, write_json};
+use super::error::write_json;
 use super::eval::{EvalConfig, EvalSplit, evaluate};
 use super::inference::{EmbeddingModel, encode_tokens, images_tensor, training_device};
 use super::{
     ClassRecord, CropRenderConfig, CropSource, DataConfig, ModelConfig, ModelError, Split,
-    TrainingData, held_out_nouns, image_to_chw,
+    TrainingData, apply_colour_matrix, colour_jitter_matrix, held_out_nouns, image_to_chw,
 };
 use crate::lang::UNK_ID;
 
@@ -41,6 +41,10 @@ pub struct TrainConfig {
     /// Seed of every random choice: split, weights, pairs, word dropout, crops (default: 0).
     #[config(default = 0)]
     pub seed: u64,
+    /// Seed of the class split alone, when it should differ from `seed` (to compare configs
+    /// on other splits than the bundled one, or train several models on one split; default:
+    /// none, the split follows `seed`).
+    pub split_seed: Option<u64>,
     /// Fraction of classes that train; the rest are held out (default: 0.8, as in the paper).
     #[config(default = 0.8)]
     pub train_fraction: f64,
@@ -54,6 +58,9 @@ pub struct TrainConfig {
     /// handme trains its image encoder from scratch).
     #[config(default = 1e-3)]
     pub learning_rate: f64,
+    /// How the learning rate changes over the run (default: `constant`).
+    #[config(default = "LrSchedule::Constant")]
+    pub lr_schedule: LrSchedule,
     /// Margin of the cosine embedding loss for negative pairs (default: 0.0).
     #[config(default = 0.0)]
     pub margin: f32,
@@ -64,7 +71,35 @@ pub struct TrainConfig {
     pub max_steps: Option<usize>,
 }
 
+/// The learning rate over a training run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LrSchedule {
+    /// `learning_rate` throughout.
+    Constant,
+    /// Half a cosine from `learning_rate` at the first step to 0 after the last one.
+    Cosine,
+}
+
+impl LrSchedule {
+    /// The learning rate of 0-based step `step` of `total` steps, from the base rate `base`.
+    pub fn rate(self, base: f64, step: usize, total: usize) -> f64 {
+        match self {
+            LrSchedule::Constant => base,
+            LrSchedule::Cosine => {
+                let t = step as f64 / total.max(1) as f64;
+                base * 0.5 * (1.0 + (std::f64::consts::PI * t.min(1.0)).cos())
+            }
+        }
+    }
+}
+
 impl TrainConfig {
+    /// The seed the class split is drawn from: `split_seed`, or else `seed`.
+    pub fn split_seed(&self) -> u64 {
+        self.split_seed.unwrap_or(self.seed)
+    }
+
     /// Reads a training config from JSON. Fields left out take their defaults; an unknown
     /// field is an error naming it.
     pub fn load_file(path: &Path) -> Result<Self, ModelError> {
@@ -299,7 +334,7 @@ pub fn train(
     mut progress: impl FnMut(Progress),
 ) -> Result<TrainSummary, ModelError> {
     config.validate()?;
-    let split = Split::new(classes, config.train_fraction, config.seed)?;
+    let split = Split::new(classes, config.train_fraction, config.split_seed())?;
     let train_classes = Split::select(&split.train, classes)?;
     let test_classes = Split::select(&split.test, classes)?;
     let data = TrainingData::new(train_classes, &held_out_nouns(&test_classes), &config.data)?;
@@ -366,6 +401,18 @@ pub fn train(
         .with_margin(config.margin)
         .init();
 
+    // Steps of the whole run, for the learning-rate schedule: every epoch has as many pairs.
+    let steps_per_epoch = data
+        .pairs(sub_seed(config.seed, 1001))
+        .chunks(config.batch_size)
+        .filter(|b| b.len() >= 2)
+        .count();
+    let planned_steps = config
+        .max_steps
+        .map_or(steps_per_epoch * config.epochs, |m| {
+            m.min(steps_per_epoch * config.epochs)
+        });
+    let jitter = config.data.hue_jitter_deg > 0.0 || config.data.saturation_jitter > 0.0;
     let mut total_steps = 0usize;
     let mut first_loss = f64::NAN;
     let mut last: Option<EpochMetrics> = None;
@@ -403,6 +450,7 @@ pub fn train(
                 })
                 .collect();
             let (tokens, last_mask) = encode_tokens(&seqs, &device);
+            let mut jittered: Vec<Vec<f32>> = Vec::new();
             let imgs: Vec<&[f32]> = batch
                 .iter()
                 .map(|p| {
@@ -413,6 +461,21 @@ pub fn train(
                     }
                 })
                 .collect();
+            if jitter {
+                let (hue, sat) = (config.data.hue_jitter_deg, config.data.saturation_jitter);
+                for img in &imgs {
+                    let h = dropout_rng.random_range(-hue..=hue).to_radians();
+                    let s = dropout_rng.random_range(1.0 - sat..=1.0 + sat);
+                    let mut v = img.to_vec();
+                    apply_colour_matrix(&mut v, &colour_jitter_matrix(h, s));
+                    jittered.push(v);
+                }
+            }
+            let imgs: Vec<&[f32]> = if jitter {
+                jittered.iter().map(Vec::as_slice).collect()
+            } else {
+                imgs
+            };
             let images = images_tensor(&imgs, size as usize, &device);
             let targets: Vec<i64> = batch.iter().map(|p| p.target).collect();
             let targets =
@@ -422,7 +485,10 @@ pub fn train(
             let loss = loss_fn.forward(t, i, targets);
             let loss_value = f64::from(loss.clone().into_scalar::<f32>());
             let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(config.learning_rate, model, grads);
+            let lr = config
+                .lr_schedule
+                .rate(config.learning_rate, total_steps, planned_steps);
+            model = optim.step(lr, model, grads);
             loss_sum += loss_value;
             done_steps += 1;
             done_pairs += batch.len();
@@ -506,7 +572,9 @@ pub fn train(
     Ok(summary)
 }
 
-/// Reads the resolved training config of a model directory.
+/// Reads the resolved training config of a model directory. Fields added to the config since
+/// the model was trained take their defaults (which reproduce the old behaviour), so older
+/// model directories keep loading.
 pub fn load_train_config(dir: &Path) -> Result<TrainConfig, ModelError> {
-    read_json(&dir.join(files::TRAIN_CONFIG))
+    TrainConfig::load_file(&dir.join(files::TRAIN_CONFIG))
 }
