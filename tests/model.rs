@@ -689,6 +689,25 @@ fn cached_crops_fetch_once_per_key() {
         "another seed is another entry"
     );
     assert_eq!(calls.get(), 2);
+    // Files are renamed into place: no temporary file is left behind.
+    let mut stack = vec![dir.clone()];
+    let mut pngs = 0;
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if e.path().is_dir() {
+                stack.push(e.path());
+            } else {
+                assert!(
+                    name.ends_with(".png"),
+                    "left behind: {}",
+                    e.path().display()
+                );
+                pngs += 1;
+            }
+        }
+    }
+    assert_eq!(pngs, 6, "two entries of 3 crops");
     assert!(
         cached
             .crops("no_such_class", 1, 0)

@@ -111,8 +111,13 @@ impl<S: CropSource> CropSource for CachedCrops<S> {
         }
         let crops = self.inner.crops(class_id, n, seed)?;
         std::fs::create_dir_all(&folder)?;
+        // Each file is written under a temporary name and renamed into place, so that an
+        // interrupted run or a second process filling the same cache never leaves (or reads)
+        // a half-written crop.
         for (i, c) in crops.iter().enumerate() {
-            c.save(folder.join(format!("{i}.png")))?;
+            let tmp = folder.join(format!("{i}.png.tmp-{}", std::process::id()));
+            c.save_with_format(&tmp, image::ImageFormat::Png)?;
+            std::fs::rename(&tmp, folder.join(format!("{i}.png")))?;
         }
         Ok(crops)
     }
