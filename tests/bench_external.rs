@@ -355,3 +355,87 @@ fn drop_stops_the_whole_process_group_within_about_a_second() {
     assert!(!group_alive(), "a process of group {pid} survived the drop");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A policy process leads its own process group, so a Ctrl-C or a scheduler's SIGTERM to
+/// handme does not reach it: handme's handler must end it, say how to resume, and exit 130.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_signal_to_handme_bench_ends_its_policy_processes() {
+    use std::process::{Command, Stdio};
+    let dir = temp_dir("signal");
+    let pid_file = dir.join("policy.pid");
+    let out = dir.join("out");
+    let retriever = format!(
+        "external:{} '{}'",
+        fixture("pidfile_hang.py"),
+        pid_file.display()
+    );
+    let scene = root().join("tests/fixtures/bench/small.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_handme"))
+        .arg("bench")
+        .arg(&scene)
+        .args(["--episodes", "1", "--jobs", "1", "--policy-timeout", "120"])
+        .arg("--retriever")
+        .arg(&retriever)
+        .arg("--out")
+        .arg(&out)
+        .current_dir(root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let policy_pid: u32 = loop {
+        if let Some(pid) = std::fs::read_to_string(&pid_file)
+            .ok()
+            .and_then(|t| t.trim().parse().ok())
+        {
+            break pid;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "handme exited before the policy started"
+        );
+        assert!(t0.elapsed() < Duration::from_secs(120), "no policy started");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    // The policy has its first request once handme waits on it; a moment more is harmless.
+    std::thread::sleep(Duration::from_millis(300));
+    let sent = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let until = Instant::now() + Duration::from_secs(10);
+    while child.try_wait().unwrap().is_none() && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let status = child.try_wait().unwrap();
+    if status.is_none() {
+        let _ = child.kill();
+    }
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(status.and_then(|s| s.code()), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("--resume") && stderr.contains("1 policy process"),
+        "{stderr}"
+    );
+    let until = Instant::now() + Duration::from_secs(2);
+    while alive(policy_pid) && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let running = std::fs::read_to_string(format!("/proc/{policy_pid}/stat"))
+        .map(|s| {
+            !s.rsplit_once(')')
+                .is_some_and(|(_, r)| r.trim_start().starts_with('Z'))
+        })
+        .unwrap_or(false);
+    if running {
+        let _ = Command::new("kill")
+            .args(["-KILL", &policy_pid.to_string()])
+            .status();
+    }
+    assert!(!running, "policy {policy_pid} outlived handme");
+    std::fs::remove_dir_all(&dir).ok();
+}

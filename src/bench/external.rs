@@ -2,10 +2,12 @@
 //! (`docs/policy-protocol.md`), one request line per episode on its stdin and one reply
 //! line on its stdout, with a timeout per request and a fresh process after any failure.
 
+use std::collections::BTreeSet;
 use std::fs::OpenOptions;
 use std::io::{self, BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
+use std::sync::Mutex;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::thread;
 use std::time::{Duration, Instant};
@@ -296,6 +298,7 @@ impl PolicyProcess {
         let mut child = cmd.spawn().map_err(|e| {
             PolicyError::Failed(format!("cannot start policy `sh -c {command:?}`: {e}"))
         })?;
+        live_groups().insert(child.id());
         let (stdin, stdout) = match (child.stdin.take(), child.stdout.take()) {
             (Some(i), Some(o)) => (i, o),
             _ => {
@@ -346,6 +349,7 @@ impl PolicyProcess {
             match self.child.try_wait() {
                 Ok(Some(status)) => {
                     kill_group(&self.child);
+                    live_groups().remove(&self.child.id());
                     return Some(status);
                 }
                 Ok(None) if Instant::now() < until => thread::sleep(Duration::from_millis(5)),
@@ -369,26 +373,53 @@ fn kill_and_reap(child: &mut Child) -> Option<ExitStatus> {
     kill_group(child);
     // Errors mean it has already exited; `wait` still reaps it.
     let _ = child.kill();
-    child.wait().ok()
+    let status = child.wait().ok();
+    live_groups().remove(&child.id());
+    status
+}
+
+/// The process groups (leader pids) of the policy processes alive in this process.
+static LIVE_GROUPS: Mutex<BTreeSet<u32>> = Mutex::new(BTreeSet::new());
+
+fn live_groups() -> std::sync::MutexGuard<'static, BTreeSet<u32>> {
+    // A panic while the set was held leaves it consistent (insert and remove are atomic).
+    LIVE_GROUPS.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Kills the process group of every external policy process this process started and has
+/// not reaped yet, and returns how many. Policy processes lead their own process groups, so a
+/// Ctrl-C or a scheduler's SIGTERM sent to handme's group does not reach them: the CLI calls
+/// this from its signal handler before it exits, so that no policy outlives the run.
+pub fn kill_policy_processes() -> usize {
+    let groups: Vec<u32> = live_groups().iter().copied().collect();
+    for &pid in &groups {
+        kill_group_id(pid);
+    }
+    groups.len()
 }
 
 /// Sends SIGKILL to the child's process group (it leads its own, see `spawn`), so that
 /// processes the shell started die with it. Uses the `kill` utility: the crate forbids
 /// `unsafe`, and std has no process-group kill.
 fn kill_group(child: &Child) {
+    kill_group_id(child.id());
+}
+
+/// Sends SIGKILL to process group `pid` (Unix; nothing elsewhere).
+fn kill_group_id(pid: u32) {
     #[cfg(unix)]
     {
         let _ = Command::new("kill")
             .arg("-KILL")
             .arg("--")
-            .arg(format!("-{}", child.id()))
+            .arg(format!("-{pid}"))
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status();
     }
     #[cfg(not(unix))]
-    let _ = child;
+    let _ = pid;
 }
 
 /// The stdout thread: forwards lines until EOF, an error, an overlong line, or until

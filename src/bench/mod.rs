@@ -23,7 +23,7 @@ pub use episode::{
     run_episode,
 };
 pub use error::BenchError;
-pub use external::{ExternalRetriever, PROTOCOL_VERSION};
+pub use external::{ExternalRetriever, PROTOCOL_VERSION, kill_policy_processes};
 pub use markdown::summary_markdown;
 pub use metrics::{
     GraspClassStats, GroupStats, RunInfo, StageTiming, Summary, TimingSummary, summarize,

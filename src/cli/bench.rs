@@ -174,6 +174,7 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
             }
         }
     };
+    end_policies_on_signal(&cfg.out);
     let out = bench::run(&cfg, &lib, &progress).map_err(bench_error)?;
     if out.policy_restarts > 0 {
         eprintln!(
@@ -209,4 +210,21 @@ pub fn merge(dirs: &[PathBuf], out: &std::path::Path) -> Result<Outcome, CliErro
     }
     let (_, summary) = bench::merge(dirs, out).map_err(bench_error)?;
     summary_outcome(&summary, out)
+}
+
+/// On Ctrl-C or SIGTERM (a scheduler preempting the job), ends every external policy
+/// process (they lead their own process groups, so the signal does not reach them), says how
+/// to continue, and exits 130. Finished episodes are already in `results.jsonl`; `--resume`
+/// drops a half-written last line and runs the rest. A handler that cannot be installed
+/// (one is already set) leaves the default behaviour.
+fn end_policies_on_signal(out_dir: &std::path::Path) {
+    let out = out_dir.display().to_string();
+    let _ = ctrlc::set_handler(move || {
+        let n = bench::kill_policy_processes();
+        eprintln!(
+            "\nhandme bench: interrupted; ended {n} policy process(es). \
+             Continue with the same command and --resume --out {out}"
+        );
+        std::process::exit(130);
+    });
 }
