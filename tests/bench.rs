@@ -491,3 +491,57 @@ fn planned_episodes_follow_the_candidate_rule_with_fetchable_answers() {
     let other = bench::load_suite(&cfg, &lib).unwrap();
     assert_ne!(other.episodes, suite.episodes);
 }
+
+/// `--assets`: the episodes use the real scans of the classes that have one (recorded in
+/// `run.json`), the grasps are still friction grasps on them, and a resume without the
+/// assets is refused because the objects would differ.
+#[test]
+fn bench_with_assets_uses_the_real_scans() {
+    let Some(shared) = crate::common::shared() else {
+        return;
+    };
+    let assets_dir = shared.join("assets").to_string_lossy().to_string();
+    let out = tmp_dir("scans");
+    let out_s = out.to_string_lossy().to_string();
+    let scene = small_scene().to_string_lossy().to_string();
+    let args = [
+        "bench",
+        &scene,
+        "--episodes",
+        "2",
+        "--retriever",
+        "oracle",
+        "--jobs",
+        "1",
+        "--json",
+        "--assets",
+        &assets_dir,
+        "--out",
+        &out_s,
+    ];
+    let (code, json, stderr) = handme(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("real scans from"), "{stderr}");
+    assert_eq!(json["episodes"], 2, "{json}");
+    let manifest = bench::Manifest::load(&out).unwrap();
+    for id in ["mug", "banana", "tomato_soup_can", "scissors", "hammer"] {
+        assert!(
+            manifest.scans.contains(&id.to_string()),
+            "{:?}",
+            manifest.scans
+        );
+    }
+    let records = untimed(&out.join(bench::RESULTS_FILE));
+    assert_eq!(records.len(), 2);
+    // Without the assets the objects are the proxies: not the same run.
+    let no_assets: Vec<&str> = args
+        .iter()
+        .copied()
+        .filter(|a| *a != "--assets" && *a != assets_dir.as_str())
+        .chain(["--resume"])
+        .collect();
+    let (code, _, stderr) = handme(&no_assets);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("scans"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&out);
+}

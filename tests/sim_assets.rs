@@ -532,3 +532,69 @@ fn reference_scene_profile() {
         println!("{name}: {b:.0} steps/s (best of 3 x {n})");
     }
 }
+
+/// `--assets`: every class whose `ycb` id has a scan becomes the scan (textured visual,
+/// V-HACD collision, the URDF's mass), whatever the instance seed; the others stay proxies;
+/// a broken scan is an error naming the class and folder, not a quiet fallback.
+#[test]
+fn scans_replace_the_proxies_that_have_one() {
+    let Some(shared) = common::shared() else {
+        return;
+    };
+    let assets_dir = shared.join("assets");
+    let mut lib = lib();
+    let proxy_mug = lib.get("mug").unwrap().instance(3).unwrap();
+    let used = lib.use_scans(&assets_dir).unwrap();
+    assert!(used.contains(&"mug".to_string()), "{used:?}");
+    assert_eq!(used, lib.scan_classes());
+    for id in &used {
+        assert!(lib.get(id).unwrap().ycb.is_some());
+    }
+    let mug = lib.get("mug").unwrap();
+    let a = mug.instance(3).unwrap();
+    let b = mug.instance(4).unwrap();
+    assert_eq!((a.seed, b.seed), (3, 4));
+    assert_eq!(
+        a.visual, b.visual,
+        "a real object has no instance variation"
+    );
+    assert_ne!(a.visual, proxy_mug.visual, "the mug is still the proxy");
+    assert!(
+        a.visual.iter().any(|m| m.material.texture.is_some()),
+        "the scan lost its texture"
+    );
+    assert!(a.collision.len() > 1, "expected the V-HACD pieces");
+    assert!(a.mass_kg > 0.0 && a.extents_m.iter().all(|&e| e > 0.02 && e < 0.3));
+    assert_eq!(a.friction, mug.friction);
+    // Classes without a scan keep their proxies.
+    let proxy_only = lib
+        .classes()
+        .iter()
+        .find(|c| c.ycb.is_none())
+        .expect("some class has no scan");
+    assert!(proxy_only.scan.is_none());
+
+    // A scan folder whose collision file is missing is an error naming class and folder.
+    let tmp = std::env::temp_dir().join(format!("handme-broken-scan-{}", std::process::id()));
+    let broken = tmp.join("ycb").join("025_mug");
+    std::fs::create_dir_all(&broken).unwrap();
+    let src = assets::ycb_root(&assets_dir).join("025_mug");
+    let obj_dir = if src.join("textured.obj").is_file() {
+        src.clone()
+    } else {
+        src.join("google_16k")
+    };
+    for e in std::fs::read_dir(&obj_dir).unwrap().flatten() {
+        let name = e.file_name();
+        if name != "textured_vhacd.stl" && e.path().is_file() {
+            std::fs::copy(e.path(), broken.join(&name)).unwrap();
+        }
+    }
+    let mut fresh = self::lib();
+    let err = fresh.use_scans(&tmp).unwrap_err().to_string();
+    assert!(
+        err.contains("mug") && err.contains("025_mug") && err.contains("textured_vhacd.stl"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&tmp).ok();
+}

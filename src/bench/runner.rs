@@ -195,6 +195,10 @@ pub struct Manifest {
     pub total_episodes: usize,
     /// The shard this folder holds (`None`: all episodes).
     pub shard: Option<Shard>,
+    /// The classes whose real scan replaced the proxy (`--assets`), sorted; empty: proxies
+    /// only.
+    #[serde(default)]
+    pub scans: Vec<String>,
 }
 
 impl Manifest {
@@ -298,6 +302,7 @@ pub fn load_suite(cfg: &BenchConfig, lib: &ObjectLibrary) -> Result<Suite, Bench
         policy_timeout_s: cfg.policy_timeout_s,
         total_episodes: episodes.len(),
         shard: cfg.shard,
+        scans: lib.scan_classes(),
     };
     Ok(Suite {
         scenes,

@@ -11,13 +11,15 @@ use handme::bench::{self, BenchConfig, BenchError, EpisodeRecord, RetrieverSpec,
 use handme::render::{AdapterChoice, CropMode};
 
 use super::render::CropModeArg;
-use super::{CliError, Outcome, library};
+use super::{CliError, Outcome};
 
 /// The options of `handme bench`.
 #[derive(Debug)]
 pub struct BenchArgs {
     /// Scene files (none: the default suite).
     pub scenes: Vec<PathBuf>,
+    /// Real assets: scans replace the proxies that have one.
+    pub assets: Option<PathBuf>,
     /// Episodes per scene.
     pub episodes: Option<usize>,
     /// Run seed.
@@ -141,7 +143,7 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
         Some(s) if !s.trim().is_empty() => AdapterChoice::NameContains(s.clone()),
         _ => AdapterChoice::FromEnv,
     };
-    let lib = library()?;
+    let lib = super::library_with_scans(args.assets.as_deref())?;
 
     let tty = std::io::stderr().is_terminal();
     let tally = Mutex::new((0usize, 0usize, 0usize));

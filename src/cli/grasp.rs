@@ -21,9 +21,14 @@ fn classify(e: GraspError) -> CliError {
 }
 
 /// Runs `grasp`.
-pub fn run_grasp(scene_path: &Path, object: &str, seed: u64) -> Result<Outcome, CliError> {
+pub fn run_grasp(
+    scene_path: &Path,
+    object: &str,
+    seed: u64,
+    assets: Option<&Path>,
+) -> Result<Outcome, CliError> {
     let scene = scene::load_scene(scene_path).map_err(CliError::user)?;
-    let lib = library()?;
+    let lib = super::library_with_scans(assets)?;
     let o = grasp::grasp_in_scene(&scene, &lib, object, seed, &GraspConfig::default())
         .map_err(classify)?;
     let failure = o.failure.map(|f| f.as_str());

@@ -30,6 +30,30 @@ pub fn library() -> Result<handme::assets::ObjectLibrary, CliError> {
     })
 }
 
+/// The bundled library with, when `assets` is given (`--assets` or `HANDME_ASSETS`), the real
+/// scan of every class that has one standing in for its proxy. Says on stderr which classes
+/// use scans.
+pub fn library_with_scans(
+    assets: Option<&std::path::Path>,
+) -> Result<handme::assets::ObjectLibrary, CliError> {
+    let mut lib = library()?;
+    if let Some(dir) = assets {
+        let used = lib.use_scans(dir).map_err(CliError::user)?;
+        eprintln!(
+            "real scans from {}: {} of {} classes ({})",
+            dir.display(),
+            used.len(),
+            lib.classes().len(),
+            if used.is_empty() {
+                "none: no class's ycb id has a scan there".to_string()
+            } else {
+                used.join(", ")
+            }
+        );
+    }
+    Ok(lib)
+}
+
 /// handme: a benchmark in which a simulated KUKA iiwa fetches objects asked for by their use.
 #[derive(Debug, Parser)]
 #[command(name = "handme", version, about, long_about = None)]
@@ -281,7 +305,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             scene,
             object,
             seed,
-        } => grasp::run_grasp(&scene, &object, seed),
+        } => grasp::run_grasp(&scene, &object, seed, cli.assets.as_deref()),
         Command::GraspBench {
             trials,
             seed,
@@ -303,6 +327,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             crop_size,
             crop_mode,
             adapter,
+            assets: cli.assets.clone(),
         }),
         Command::Gallery {
             out,
@@ -361,6 +386,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             crop_mode,
             keep_frames,
             adapter,
+            assets: cli.assets.clone(),
         }),
         Command::Merge { dirs, out } => bench::merge(&dirs, &out),
         Command::Retrieve {

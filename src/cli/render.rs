@@ -28,6 +28,8 @@ pub enum CropModeArg {
 pub struct RenderArgs {
     /// Scene file.
     pub scene: PathBuf,
+    /// Real assets: scans replace the proxies that have one.
+    pub assets: Option<PathBuf>,
     /// Output folder.
     pub out: PathBuf,
     /// Episode seed (object instances and sampled layout).
@@ -117,7 +119,7 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
             args.crop_size
         )));
     }
-    let lib = library()?;
+    let lib = super::library_with_scans(args.assets.as_deref())?;
     let mut renderer = Renderer::new(RenderConfig {
         adapter: adapter_choice(&args.adapter),
         near_m: cam.near_m,

@@ -327,6 +327,9 @@ pub struct ObjectClass {
     pub variation: Variation,
     /// The class file.
     pub source: PathBuf,
+    /// The real scan that replaces the proxy (every instance is the scan), when the library
+    /// was given real assets ([`super::ObjectLibrary::use_scans`]); `None` for the proxy.
+    pub scan: Option<std::sync::Arc<super::ObjectInstance>>,
 }
 
 impl ObjectClass {
@@ -591,6 +594,7 @@ impl Validator<'_> {
             parts,
             variation,
             source: self.file.to_path_buf(),
+            scan: None,
         })
     }
 

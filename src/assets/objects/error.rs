@@ -98,4 +98,14 @@ pub enum ObjectError {
         /// The budget.
         budget: usize,
     },
+    /// A real scan that should replace a proxy could not be found or used.
+    #[error("class {class}: its YCB scan in {}: {message}", path.display())]
+    Scan {
+        /// Class id (`-` when the scan folder itself failed).
+        class: String,
+        /// The scan's folder (or the YCB root).
+        path: PathBuf,
+        /// What failed, and what was expected.
+        message: String,
+    },
 }

@@ -75,7 +75,16 @@ struct Choice {
 impl ObjectClass {
     /// Builds an instance with the variation drawn from `seed` (ChaCha8). The same seed gives
     /// an identical instance.
+    ///
+    /// A class with a real scan ([`ObjectClass::scan`]) gives the scan, whatever the seed:
+    /// a real object has no instance variation.
     pub fn instance(&self, seed: u64) -> Result<ObjectInstance, ObjectError> {
+        if let Some(scan) = &self.scan {
+            return Ok(ObjectInstance {
+                seed,
+                ..(**scan).clone()
+            });
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let v = &self.variation;
         let mut draw = |r: [f64; 2]| -> f64 {
@@ -111,7 +120,14 @@ impl ObjectClass {
     }
 
     /// Builds the class as authored: scale 1, authored colours, no jitter (seed 0).
+    /// A class with a real scan gives the scan.
     pub fn build_nominal(&self) -> Result<ObjectInstance, ObjectError> {
+        if let Some(scan) = &self.scan {
+            return Ok(ObjectInstance {
+                seed: 0,
+                ..(**scan).clone()
+            });
+        }
         self.build(
             0,
             &Choice {
@@ -166,6 +182,61 @@ impl ObjectClass {
             class_id: self.id.clone(),
             seed,
             visual,
+            collision,
+            mass_kg: props.mass_kg,
+            com_m: props.com_m,
+            inertia_kg_m2: props.inertia_kg_m2,
+            extents_m: [0.0; 3],
+            collision_volume_m3: props.volume_m3,
+            friction: self.friction,
+            restitution: self.restitution,
+        };
+        let (lo, hi) = inst.aabb_m();
+        inst.extents_m = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        Ok(inst)
+    }
+
+    /// The instance of a real scan standing in for this class: the scan's textured meshes,
+    /// its V-HACD pieces for collision, the mass from its URDF (else the class's mass or
+    /// density), and the class's friction and restitution. The scan is used in its own frame,
+    /// which the proxies are authored to match.
+    pub fn scan_instance(
+        &self,
+        scan: &crate::assets::YcbObject,
+    ) -> Result<ObjectInstance, ObjectError> {
+        let err = |message: String| ObjectError::Scan {
+            class: self.id.clone(),
+            path: PathBuf::from(&scan.id),
+            message,
+        };
+        let collision: Vec<ConvexPiece> = scan
+            .collision_pieces
+            .iter()
+            .filter(|m| m.positions_m.len() >= 4)
+            .map(|m| ConvexPiece {
+                points_m: m.positions_m.clone(),
+            })
+            .collect();
+        if collision.is_empty() {
+            return Err(err(format!(
+                "{} collision pieces with 4 or more vertices; expected a V-HACD decomposition \
+                 (textured_vhacd.stl)",
+                collision.len()
+            )));
+        }
+        if scan.visual.iter().all(|m| m.indices.is_empty()) {
+            return Err(err("no visual triangles (textured.obj)".into()));
+        }
+        let (mass, density) = match (scan.mass_kg, self.mass) {
+            (Some(kg), _) | (None, MassSpec::Mass { kg }) => (Some(kg), 0.0),
+            (None, MassSpec::Density { kg_m3 }) => (None, kg_m3),
+        };
+        let props = collision::mass_properties(&collision, mass, density)
+            .ok_or_else(|| err("the collision pieces have no volume (degenerate hulls)".into()))?;
+        let mut inst = ObjectInstance {
+            class_id: self.id.clone(),
+            seed: 0,
+            visual: scan.visual.clone(),
             collision,
             mass_kg: props.mass_kg,
             com_m: props.com_m,

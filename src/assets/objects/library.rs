@@ -26,6 +26,56 @@ impl ObjectLibrary {
         }
     }
 
+    /// Replaces the proxy of every class whose `ycb` id names a scan under
+    /// `assets_dir/ycb` (see [`crate::assets::ycb_root`]) with that scan
+    /// ([`ObjectClass::scan_instance`]): from then on the class's instances are the real
+    /// object. Returns the ids of the classes that now use a scan, sorted. Classes without a
+    /// scan keep their proxy. A scan that is there but cannot be loaded or used is an error
+    /// naming it: a benchmark must not quietly fall back to the proxy.
+    pub fn use_scans(&mut self, assets_dir: &Path) -> Result<Vec<String>, ObjectError> {
+        let root = crate::assets::ycb_root(assets_dir);
+        let entries = crate::assets::discover_ycb(&root).map_err(|e| ObjectError::Scan {
+            class: "-".into(),
+            path: root.clone(),
+            message: e.to_string(),
+        })?;
+        let mut used = Vec::new();
+        for class in &mut self.classes {
+            let Some(entry) = class
+                .ycb
+                .as_ref()
+                .and_then(|id| entries.iter().find(|e| &e.id == id))
+            else {
+                continue;
+            };
+            let scan = crate::assets::load_ycb(entry).map_err(|e| ObjectError::Scan {
+                class: class.id.clone(),
+                path: entry.dir.clone(),
+                message: e.to_string(),
+            })?;
+            let instance = class.scan_instance(&scan).map_err(|e| match e {
+                ObjectError::Scan { class, message, .. } => ObjectError::Scan {
+                    class,
+                    path: entry.dir.clone(),
+                    message,
+                },
+                other => other,
+            })?;
+            class.scan = Some(std::sync::Arc::new(instance));
+            used.push(class.id.clone());
+        }
+        Ok(used)
+    }
+
+    /// The ids of the classes that use a real scan, sorted.
+    pub fn scan_classes(&self) -> Vec<String> {
+        self.classes
+            .iter()
+            .filter(|c| c.scan.is_some())
+            .map(|c| c.id.clone())
+            .collect()
+    }
+
     /// Loads the bundled classes (see [`ObjectLibrary::bundled_dir`]).
     pub fn bundled() -> Result<ObjectLibrary, ObjectError> {
         Self::load_dir(&Self::bundled_dir())
