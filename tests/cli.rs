@@ -157,3 +157,52 @@ fn robot_reports_flange_at_1_306_m() {
     assert_eq!(code, 0);
     assert_eq!(json["arm"]["tip"], "iiwa_flange");
 }
+
+#[test]
+fn perf_reports_each_stage_with_its_sample_count_and_scans() {
+    let quick = [
+        "perf",
+        "--json",
+        "--steps",
+        "20",
+        "--frames",
+        "1",
+        "--repeats",
+        "1",
+        "--episodes",
+        "0",
+    ];
+    let mut args = quick.to_vec();
+    args.extend(["--msaa", "1"]);
+    let (code, json, stderr) = handme(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(json["render_msaa_samples"], 1);
+    assert_eq!(json["render_width"], 640);
+    assert_eq!(json["scans"].as_array().map(Vec::len), Some(0));
+    for field in ["physics_steps_per_s", "render_fps", "crops_per_s"] {
+        let v = json[field].as_f64().unwrap_or(-1.0);
+        assert!(v > 0.0 && v.is_finite(), "{field}: {v} in {json}");
+    }
+
+    let mut args = quick.to_vec();
+    args.extend(["--msaa", "3"]);
+    let (code, _, stderr) = handme(&args);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("--msaa 3") && stderr.contains("1 or 4"), "{stderr}");
+
+    // With real assets the reference scene's objects are the peers' YCB scans.
+    let Some(shared) = crate::common::shared() else {
+        return;
+    };
+    let assets = shared.join("assets");
+    let mut args = quick.to_vec();
+    args.extend(["--assets", assets.to_str().unwrap()]);
+    let (code, json, stderr) = handme(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(json["render_msaa_samples"], 4);
+    let scans = json["scans"].as_array().unwrap();
+    assert!(
+        scans.iter().any(|c| c == "tomato_soup_can") && scans.len() >= 20,
+        "{scans:?}"
+    );
+}

@@ -16,4 +16,9 @@ for i in $(seq "$rounds"); do
   echo "{\"round\": $i, \"who\": \"pybullet-egl\", \"result\": $(python "$peers/pybullet_scene.py" --frames 5 --egl | grep "^{\"peer")}"
   echo "{\"round\": $i, \"who\": \"mujoco\", \"result\": $(MUJOCO_GL=egl python "$peers/mujoco_scene.py")}"
   echo "{\"round\": $i, \"who\": \"handme\", \"result\": $("$bin" perf --json --episodes 0)}"
+  # Like for like: PyBullet renders without MSAA, and the peers draw the real YCB meshes.
+  echo "{\"round\": $i, \"who\": \"handme-msaa1\", \"result\": $("$bin" perf --json --episodes 0 --msaa 1)}"
+  if [ -d "$peers/../assets/ycb" ]; then
+    echo "{\"round\": $i, \"who\": \"handme-scans\", \"result\": $("$bin" perf --json --episodes 0 --assets "$peers/../assets" 2>/dev/null)}"
+  fi
 done

@@ -98,6 +98,9 @@ enum Command {
         /// Whole benchmark episodes of the scene timed (one job; 0 skips them).
         #[arg(long, default_value_t = 4)]
         episodes: usize,
+        /// Colour samples per pixel of the timed frames (1 or 4; the benchmark renders with 4).
+        #[arg(long, default_value_t = 4)]
+        msaa: u32,
     },
     /// Show a robot's links, joints, limits and the flange/tool pose at home.
     Robot {
@@ -299,7 +302,16 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             frames,
             repeats,
             episodes,
-        } => perf::run(scene, steps, frames, repeats, episodes),
+            msaa,
+        } => perf::run(&perf::PerfArgs {
+            scene,
+            steps,
+            frames,
+            repeats,
+            episodes,
+            msaa_samples: msaa,
+            assets: cli.assets.clone(),
+        }),
         Command::Robot { urdf, scene } => robot::run(urdf, scene),
         Command::Grasp {
             scene,

@@ -9,25 +9,45 @@ use handme::render::{self, RenderConfig};
 use handme::scene;
 use handme::sim;
 
-use super::{CliError, Outcome, library};
+use super::{CliError, Outcome};
 
 /// The bundled reference scene.
 pub fn reference_scene() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/reference.toml")
 }
 
+/// The options of `handme perf`.
+#[derive(Debug)]
+pub struct PerfArgs {
+    /// Scene file (default: the reference scene).
+    pub scene: Option<PathBuf>,
+    /// Physics steps per round.
+    pub steps: usize,
+    /// Rendered frames per round.
+    pub frames: u32,
+    /// Rounds (the best is reported).
+    pub repeats: usize,
+    /// Whole benchmark episodes timed (0 skips them).
+    pub episodes: usize,
+    /// Colour samples per pixel of the timed frames.
+    pub msaa_samples: u32,
+    /// Real assets: scans replace the proxies that have one (like the peers' YCB meshes).
+    pub assets: Option<PathBuf>,
+}
+
 /// Runs `perf`: builds and settles the scene (untimed), then times `steps` physics steps,
 /// best of `repeats` rounds (the machines are shared: the best round is the least disturbed).
-pub fn run(
-    scene_path: Option<PathBuf>,
-    steps: usize,
-    frames: u32,
-    repeats: usize,
-    episodes: usize,
-) -> Result<Outcome, CliError> {
-    let path = scene_path.unwrap_or_else(reference_scene);
+pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
+    let (steps, frames, repeats, episodes) = (args.steps, args.frames, args.repeats, args.episodes);
+    if !matches!(args.msaa_samples, 1 | 4) {
+        return Err(CliError::user(anyhow::anyhow!(
+            "--msaa {}: expected 1 or 4 samples per pixel",
+            args.msaa_samples
+        )));
+    }
+    let path = args.scene.clone().unwrap_or_else(reference_scene);
     let scene = scene::load_scene(&path).map_err(CliError::user)?;
-    let lib = library()?;
+    let lib = super::library_with_scans(args.assets.as_deref())?;
     let mut rounds = Vec::new();
     for _ in 0..repeats.max(1) {
         let sps =
@@ -36,7 +56,11 @@ pub fn run(
     }
     let best = rounds.iter().copied().fold(0.0f64, f64::max);
     // Rendering: 640x480 colour + depth + segmentation of the same scene, then crops.
-    let mut perf_scene = render::perf::PerfScene::load(&path, RenderConfig::default())
+    let render_config = RenderConfig {
+        msaa_samples: args.msaa_samples,
+        ..RenderConfig::default()
+    };
+    let mut perf_scene = render::perf::PerfScene::load_with_library(&path, render_config, &lib)
         .map_err(CliError::internal)?;
     let render = perf_scene
         .measure(frames, repeats.max(1) as u32)
@@ -49,6 +73,8 @@ pub fn run(
         "dt_s": scene.sim.dt_s,
         "substeps": scene.sim.substeps,
         "threads": 1,
+        "render_msaa_samples": args.msaa_samples,
+        "scans": lib.scan_classes(),
     });
     if let (Some(obj), serde_json::Value::Object(r)) = (json.as_object_mut(), render.to_json()) {
         for (k, v) in r {
@@ -92,11 +118,12 @@ pub fn run(
         scene.sim.dt_s,
         scene.sim.substeps
     ) + &format!(
-        "render: {:.1} frames/s at {}x{} (colour + depth + seg, {} triangles), {:.1} crops/s, adapter {}\n",
+        "render: {:.1} frames/s at {}x{} (colour + depth + seg, {} triangles, {}x MSAA), {:.1} crops/s, adapter {}\n",
         render.render_fps,
         render.width,
         render.height,
         render.triangles,
+        args.msaa_samples,
         render.crops_per_s,
         render.adapter
     ) + &episode_text;

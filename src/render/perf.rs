@@ -108,12 +108,22 @@ impl PerfScene {
     /// Loads the scene file, builds its world (seed 0) with the bundled object library and
     /// uploads it to a new renderer made with `config` (near and far from the camera).
     pub fn load(scene_path: &Path, config: RenderConfig) -> Result<Self, RenderError> {
-        let scene = scene::load_scene(scene_path).map_err(|e| RenderError::Setup {
-            file: scene_path.display().to_string(),
-            message: e.to_string(),
-        })?;
         let lib = ObjectLibrary::bundled().map_err(|e| RenderError::Setup {
             file: ObjectLibrary::bundled_dir().display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::load_with_library(scene_path, config, &lib)
+    }
+
+    /// [`PerfScene::load`] with the objects of `lib` (e.g. one whose classes use real scans,
+    /// [`ObjectLibrary::use_scans`]).
+    pub fn load_with_library(
+        scene_path: &Path,
+        config: RenderConfig,
+        lib: &ObjectLibrary,
+    ) -> Result<Self, RenderError> {
+        let scene = scene::load_scene(scene_path).map_err(|e| RenderError::Setup {
+            file: scene_path.display().to_string(),
             message: e.to_string(),
         })?;
         let cam = scene.cameras.first().ok_or_else(|| RenderError::Setup {
@@ -125,7 +135,7 @@ impl PerfScene {
             far_m: cam.far_m,
             ..config
         })?;
-        let setup = SceneSetup::new(&mut renderer, &scene, &lib, 0)?;
+        let setup = SceneSetup::new(&mut renderer, &scene, lib, 0)?;
         Ok(Self {
             camera: camera_from_scene(cam),
             scene: setup.render_scene(),
