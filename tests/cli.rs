@@ -188,7 +188,10 @@ fn perf_reports_each_stage_with_its_sample_count_and_scans() {
     args.extend(["--msaa", "3"]);
     let (code, _, stderr) = handme(&args);
     assert_eq!(code, 1, "{stderr}");
-    assert!(stderr.contains("--msaa 3") && stderr.contains("1 or 4"), "{stderr}");
+    assert!(
+        stderr.contains("--msaa 3") && stderr.contains("1 or 4"),
+        "{stderr}"
+    );
 
     // With real assets the reference scene's objects are the peers' YCB scans.
     let Some(shared) = crate::common::shared() else {

@@ -390,6 +390,23 @@ fn every_bundled_scene_settles_on_the_table() {
     }
 }
 
+/// Benchmark episode workshop_bench/0072 (run seed 0) failed at setup: the greedy layout put
+/// the first objects so that the fifth had no room, though the five fit. The layout now starts
+/// over before it gives up.
+#[test]
+fn a_crowded_layout_starts_over_instead_of_failing() {
+    let lib = lib();
+    let mut cfg = handme::bench::BenchConfig::defaults(std::env::temp_dir()).unwrap();
+    cfg.scenes = vec![common::root().join("scenes/workshop_bench.toml")];
+    let suite = handme::bench::load_suite(&cfg, &lib).unwrap();
+    let spec = &suite.episodes[72];
+    assert_eq!(spec.episode_id, "workshop_bench/0072");
+    let scene = handme::bench::episode_scene(&suite.scenes[0], spec);
+    let (_, placed) = World::from_scene(&scene, &lib, spec.seed, WorldConfig::default())
+        .unwrap_or_else(|e| panic!("episode 72's world: {e}"));
+    assert_eq!(placed.len(), 5);
+}
+
 fn state_bits(w: &World) -> Vec<u32> {
     let mut bits = Vec::new();
     for i in 0..w.num_objects() {

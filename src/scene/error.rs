@@ -49,7 +49,8 @@ pub enum SceneError {
     /// Objects could not be sampled into the region with the required spacing.
     #[error(
         "{}: objects.sample: placed {placed} of {wanted} objects in the region \
-         (spacing {min_spacing_m} m and footprints leave no room; tried {attempts} times each); \
+         (spacing {min_spacing_m} m and footprints leave no room; tried {attempts} times each, \
+         starting over {restarts} times); \
          expected a larger region, a smaller count or a smaller min_spacing_m",
         file.display()
     )]
@@ -64,6 +65,8 @@ pub enum SceneError {
         min_spacing_m: f64,
         /// Rejection-sampling attempts per object.
         attempts: usize,
+        /// Fresh starts of the whole sampled placement.
+        restarts: usize,
     },
 }
 

@@ -12,6 +12,9 @@ use super::types::Scene;
 /// Rejection-sampling attempts per sampled object.
 const ATTEMPTS: usize = 2000;
 
+/// Fresh starts of the sampled objects' placement before the region is called too small.
+const RESTARTS: usize = 20;
+
 /// One object's resting pose on the table top.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjectPose {
@@ -59,7 +62,6 @@ pub fn layout_objects(
     }
     pool.shuffle(&mut rng);
     let wanted = out.len() + sm.count;
-    let (lo, hi) = (sm.region_min_xy_m, sm.region_max_xy_m);
     let mut chosen: Vec<&String> = pool.into_iter().take(sm.count).collect();
     // Largest footprints first: they are the hardest to fit (stable sort keeps the draw order
     // among equals).
@@ -67,6 +69,39 @@ pub fn layout_objects(
         ctx.footprint_radius_m(b)
             .total_cmp(&ctx.footprint_radius_m(a))
     });
+    // Greedy placement can paint itself into a corner (early objects spread so that a large
+    // one has no room left) where the same classes fit another way: start the sampled objects
+    // over, drawing on from the same stream, before calling the region too small. A layout
+    // that fits at the first pass draws exactly what it drew before restarts existed.
+    let explicit = out.len();
+    let mut placed_most = explicit;
+    for _ in 0..RESTARTS {
+        out.truncate(explicit);
+        if place_greedily(&chosen, &mut out, ctx, sm, &mut rng) {
+            return Ok(out);
+        }
+        placed_most = placed_most.max(out.len());
+    }
+    Err(SceneError::NoRoom {
+        file: scene.source.clone(),
+        placed: placed_most,
+        wanted,
+        min_spacing_m: sm.min_spacing_m,
+        attempts: ATTEMPTS,
+        restarts: RESTARTS,
+    })
+}
+
+/// Places `chosen` one after the other at the first clear uniform spot (up to [`ATTEMPTS`]
+/// each); false as soon as one finds none.
+fn place_greedily(
+    chosen: &[&String],
+    out: &mut Vec<ObjectPose>,
+    ctx: &SceneContext,
+    sm: &super::types::Sample,
+    rng: &mut ChaCha8Rng,
+) -> bool {
+    let (lo, hi) = (sm.region_min_xy_m, sm.region_max_xy_m);
     for class in chosen {
         let r = ctx.footprint_radius_m(class);
         let mut placed = false;
@@ -82,7 +117,7 @@ pub fn layout_objects(
             if clear {
                 let yaw_rad = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
                 out.push(ObjectPose {
-                    class: class.clone(),
+                    class: (*class).clone(),
                     xy_m: xy,
                     yaw_rad,
                     sampled: true,
@@ -92,14 +127,8 @@ pub fn layout_objects(
             }
         }
         if !placed {
-            return Err(SceneError::NoRoom {
-                file: scene.source.clone(),
-                placed: out.len(),
-                wanted,
-                min_spacing_m: sm.min_spacing_m,
-                attempts: ATTEMPTS,
-            });
+            return false;
         }
     }
-    Ok(out)
+    true
 }
