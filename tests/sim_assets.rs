@@ -407,6 +407,26 @@ fn a_crowded_layout_starts_over_instead_of_failing() {
     assert_eq!(placed.len(), 5);
 }
 
+/// A real scan does not vary in size, so its footprint is not widened by its proxy's scale
+/// variation: with the proxies' widened footprints, workshop_bench/0087 with real scans had no
+/// room for its fifth object.
+#[test]
+fn scan_footprints_are_the_scans_own() {
+    let Some(shared) = common::shared() else {
+        return;
+    };
+    let mut lib = lib();
+    lib.use_scans(&shared.join("assets")).unwrap();
+    let mut cfg = handme::bench::BenchConfig::defaults(std::env::temp_dir()).unwrap();
+    cfg.scenes = vec![common::root().join("scenes/workshop_bench.toml")];
+    let suite = handme::bench::load_suite(&cfg, &lib).unwrap();
+    let spec = &suite.episodes[87];
+    let scene = handme::bench::episode_scene(&suite.scenes[0], spec);
+    let (_, placed) = World::from_scene(&scene, &lib, spec.seed, WorldConfig::default())
+        .unwrap_or_else(|e| panic!("episode 87's world with scans: {e}"));
+    assert_eq!(placed.len(), 5);
+}
+
 fn state_bits(w: &World) -> Vec<u32> {
     let mut bits = Vec::new();
     for i in 0..w.num_objects() {

@@ -67,7 +67,8 @@ fn footprint_radius(pieces: &[Vec<[f32; 3]>]) -> f64 {
 }
 
 /// Scene context with a footprint for every class the scene names: the nominal instance's
-/// collision footprint times the class's largest scale variation.
+/// collision footprint times the class's largest scale variation (a class with a real scan:
+/// the scan's footprint).
 fn context(scene: &Scene, lib: &ObjectLibrary) -> Result<SceneContext, SimError> {
     let mut ids: Vec<&String> = scene.objects.placed.iter().map(|p| &p.class).collect();
     if let Some(s) = &scene.objects.sample {
@@ -83,8 +84,13 @@ fn context(scene: &Scene, lib: &ObjectLibrary) -> Result<SceneContext, SimError>
         let nominal = class
             .build_nominal()
             .map_err(|e| asset_err(class.source.display(), e))?;
+        // A real scan has no instance variation: its footprint is the scan's own.
         let v = &class.variation;
-        let scale = v.scale[1].max(v.scale[0]) * v.scale_xyz[0][1].max(v.scale_xyz[1][1]);
+        let scale = if class.scan.is_some() {
+            1.0
+        } else {
+            v.scale[1].max(v.scale[0]) * v.scale_xyz[0][1].max(v.scale_xyz[1][1])
+        };
         let pieces: Vec<Vec<[f32; 3]>> = nominal
             .collision
             .iter()
