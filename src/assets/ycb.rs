@@ -64,6 +64,20 @@ pub struct YcbObject {
     pub mass_kg: Option<f64>,
 }
 
+impl YcbObject {
+    /// The collision pieces usable as convex hulls (4 or more vertices), as [`ConvexPiece`]s;
+    /// empty when the object has no V-HACD decomposition.
+    pub fn convex_pieces(&self) -> Vec<super::ConvexPiece> {
+        self.collision_pieces
+            .iter()
+            .filter(|m| m.positions_m.len() >= 4)
+            .map(|m| super::ConvexPiece {
+                points_m: m.positions_m.clone(),
+            })
+            .collect()
+    }
+}
+
 /// Why YCB objects could not be found or loaded.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

@@ -143,7 +143,7 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
         Some(s) if !s.trim().is_empty() => AdapterChoice::NameContains(s.clone()),
         _ => AdapterChoice::FromEnv,
     };
-    let lib = super::library_with_scans(args.assets.as_deref())?;
+    let lib = super::library_with_scans(args.assets.as_deref(), None)?;
 
     let tty = std::io::stderr().is_terminal();
     let tally = Mutex::new((0usize, 0usize, 0usize));

@@ -28,7 +28,7 @@ pub fn run_grasp(
     assets: Option<&Path>,
 ) -> Result<Outcome, CliError> {
     let scene = scene::load_scene(scene_path).map_err(CliError::user)?;
-    let lib = super::library_with_scans(assets)?;
+    let lib = super::library_with_scans(assets, Some(&scene))?;
     let o = grasp::grasp_in_scene(&scene, &lib, object, seed, &GraspConfig::default())
         .map_err(classify)?;
     let failure = o.failure.map(|f| f.as_str());

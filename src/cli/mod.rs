@@ -31,19 +31,28 @@ pub fn library() -> Result<handme::assets::ObjectLibrary, CliError> {
 }
 
 /// The bundled library with, when `assets` is given (`--assets` or `HANDME_ASSETS`), the real
-/// scan of every class that has one standing in for its proxy. Says on stderr which classes
+/// scan of every class that has one standing in for its proxy: of every class, or of those a
+/// `scene` names (placed or in its sample pool) when one is given. Says on stderr which classes
 /// use scans.
 pub fn library_with_scans(
     assets: Option<&std::path::Path>,
+    scene: Option<&handme::scene::Scene>,
 ) -> Result<handme::assets::ObjectLibrary, CliError> {
     let mut lib = library()?;
     if let Some(dir) = assets {
-        let used = lib.use_scans(dir).map_err(CliError::user)?;
+        let only: Option<Vec<String>> = scene.map(|s| {
+            let placed = s.objects.placed.iter().map(|p| p.class.clone());
+            let pool = s.objects.sample.iter().flat_map(|m| m.pool.iter().cloned());
+            placed.chain(pool).collect()
+        });
+        let used = lib
+            .use_scans_of(dir, only.as_deref())
+            .map_err(CliError::user)?;
         eprintln!(
             "real scans from {}: {} of {} classes ({})",
             dir.display(),
             used.len(),
-            lib.classes().len(),
+            only.as_ref().map_or(lib.classes().len(), Vec::len),
             if used.is_empty() {
                 "none: no class's ycb id has a scan there".to_string()
             } else {

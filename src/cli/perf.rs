@@ -47,7 +47,7 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
     }
     let path = args.scene.clone().unwrap_or_else(reference_scene);
     let scene = scene::load_scene(&path).map_err(CliError::user)?;
-    let lib = super::library_with_scans(args.assets.as_deref())?;
+    let lib = super::library_with_scans(args.assets.as_deref(), None)?;
     let mut rounds = Vec::new();
     for _ in 0..repeats.max(1) {
         let sps =

@@ -119,7 +119,7 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
             args.crop_size
         )));
     }
-    let lib = super::library_with_scans(args.assets.as_deref())?;
+    let lib = super::library_with_scans(args.assets.as_deref(), Some(&scene))?;
     let mut renderer = Renderer::new(RenderConfig {
         adapter: adapter_choice(&args.adapter),
         near_m: cam.near_m,

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::assets::{
-    self, ConvexPiece, Geometry, JointKind as UrdfJointKind, ObjectInstance, RobotModel, YcbObject,
+    self, Geometry, JointKind as UrdfJointKind, ObjectInstance, RobotModel, YcbObject,
 };
 use crate::scene;
 
@@ -280,14 +280,7 @@ impl ObjectSpec {
             value,
             expected: expected.to_string(),
         };
-        let pieces: Vec<ConvexPiece> = object
-            .collision_pieces
-            .iter()
-            .filter(|m| m.positions_m.len() >= 4)
-            .map(|m| ConvexPiece {
-                points_m: m.positions_m.clone(),
-            })
-            .collect();
+        let pieces = object.convex_pieces();
         if pieces.is_empty() {
             return Err(bad(
                 "collision_pieces",

@@ -79,11 +79,8 @@ impl ObjectClass {
     /// A class with a real scan ([`ObjectClass::scan`]) gives the scan, whatever the seed:
     /// a real object has no instance variation.
     pub fn instance(&self, seed: u64) -> Result<ObjectInstance, ObjectError> {
-        if let Some(scan) = &self.scan {
-            return Ok(ObjectInstance {
-                seed,
-                ..(**scan).clone()
-            });
+        if let Some(scan) = self.scan_copy(seed) {
+            return Ok(scan);
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let v = &self.variation;
@@ -122,11 +119,8 @@ impl ObjectClass {
     /// Builds the class as authored: scale 1, authored colours, no jitter (seed 0).
     /// A class with a real scan gives the scan.
     pub fn build_nominal(&self) -> Result<ObjectInstance, ObjectError> {
-        if let Some(scan) = &self.scan {
-            return Ok(ObjectInstance {
-                seed: 0,
-                ..(**scan).clone()
-            });
+        if let Some(scan) = self.scan_copy(0) {
+            return Ok(scan);
         }
         self.build(
             0,
@@ -168,16 +162,37 @@ impl ObjectClass {
                 budget: TRIANGLE_BUDGET,
             });
         }
-        let (mass, density) = match self.mass {
-            MassSpec::Mass { kg } => (Some(kg), 0.0),
-            MassSpec::Density { kg_m3 } => (None, kg_m3),
-        };
-        let props = collision::mass_properties(&collision, mass, density).ok_or_else(|| {
+        self.assemble(seed, visual, collision, None).ok_or_else(|| {
             geo_err(
                 0,
                 "the collision pieces have no volume (degenerate hull)".into(),
             )
-        })?;
+        })
+    }
+
+    /// The class's scan (see [`ObjectClass::scan`]) as an instance with `seed`, if it has one.
+    fn scan_copy(&self, seed: u64) -> Option<ObjectInstance> {
+        self.scan.as_ref().map(|scan| ObjectInstance {
+            seed,
+            ..(**scan).clone()
+        })
+    }
+
+    /// An instance of this class from its meshes and collision pieces: the mass properties
+    /// (of `mass_kg`, else the class's mass or density), extents, friction and restitution.
+    /// `None` when the pieces have no volume.
+    fn assemble(
+        &self,
+        seed: u64,
+        visual: Vec<Mesh>,
+        collision: Vec<ConvexPiece>,
+        mass_kg: Option<f64>,
+    ) -> Option<ObjectInstance> {
+        let (mass, density) = match (mass_kg, self.mass) {
+            (Some(kg), _) | (None, MassSpec::Mass { kg }) => (Some(kg), 0.0),
+            (None, MassSpec::Density { kg_m3 }) => (None, kg_m3),
+        };
+        let props = collision::mass_properties(&collision, mass, density)?;
         let mut inst = ObjectInstance {
             class_id: self.id.clone(),
             seed,
@@ -193,7 +208,7 @@ impl ObjectClass {
         };
         let (lo, hi) = inst.aabb_m();
         inst.extents_m = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-        Ok(inst)
+        Some(inst)
     }
 
     /// The instance of a real scan standing in for this class: the scan's textured meshes,
@@ -209,46 +224,19 @@ impl ObjectClass {
             path: PathBuf::from(&scan.id),
             message,
         };
-        let collision: Vec<ConvexPiece> = scan
-            .collision_pieces
-            .iter()
-            .filter(|m| m.positions_m.len() >= 4)
-            .map(|m| ConvexPiece {
-                points_m: m.positions_m.clone(),
-            })
-            .collect();
+        let collision = scan.convex_pieces();
         if collision.is_empty() {
             return Err(err(format!(
-                "{} collision pieces with 4 or more vertices; expected a V-HACD decomposition \
-                 (textured_vhacd.stl)",
-                collision.len()
+                "none of its {} collision pieces has 4 or more vertices; expected a V-HACD \
+                 decomposition (textured_vhacd.stl)",
+                scan.collision_pieces.len()
             )));
         }
         if scan.visual.iter().all(|m| m.indices.is_empty()) {
             return Err(err("no visual triangles (textured.obj)".into()));
         }
-        let (mass, density) = match (scan.mass_kg, self.mass) {
-            (Some(kg), _) | (None, MassSpec::Mass { kg }) => (Some(kg), 0.0),
-            (None, MassSpec::Density { kg_m3 }) => (None, kg_m3),
-        };
-        let props = collision::mass_properties(&collision, mass, density)
-            .ok_or_else(|| err("the collision pieces have no volume (degenerate hulls)".into()))?;
-        let mut inst = ObjectInstance {
-            class_id: self.id.clone(),
-            seed: 0,
-            visual: scan.visual.clone(),
-            collision,
-            mass_kg: props.mass_kg,
-            com_m: props.com_m,
-            inertia_kg_m2: props.inertia_kg_m2,
-            extents_m: [0.0; 3],
-            collision_volume_m3: props.volume_m3,
-            friction: self.friction,
-            restitution: self.restitution,
-        };
-        let (lo, hi) = inst.aabb_m();
-        inst.extents_m = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-        Ok(inst)
+        self.assemble(0, scan.visual.clone(), collision, scan.mass_kg)
+            .ok_or_else(|| err("the collision pieces have no volume (degenerate hulls)".into()))
     }
 
     fn part_mesh(

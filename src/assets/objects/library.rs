@@ -33,6 +33,16 @@ impl ObjectLibrary {
     /// scan keep their proxy. A scan that is there but cannot be loaded or used is an error
     /// naming it: a benchmark must not quietly fall back to the proxy.
     pub fn use_scans(&mut self, assets_dir: &Path) -> Result<Vec<String>, ObjectError> {
+        self.use_scans_of(assets_dir, None)
+    }
+
+    /// [`ObjectLibrary::use_scans`] for the classes in `only` (all when `None`): a command
+    /// about one scene loads only the scans that scene can show.
+    pub fn use_scans_of(
+        &mut self,
+        assets_dir: &Path,
+        only: Option<&[String]>,
+    ) -> Result<Vec<String>, ObjectError> {
         let root = crate::assets::ycb_root(assets_dir);
         let entries = crate::assets::discover_ycb(&root).map_err(|e| ObjectError::Scan {
             class: "-".into(),
@@ -41,6 +51,9 @@ impl ObjectLibrary {
         })?;
         let mut used = Vec::new();
         for class in &mut self.classes {
+            if only.is_some_and(|ids| !ids.contains(&class.id)) {
+                continue;
+            }
             let Some(entry) = class
                 .ycb
                 .as_ref()
