@@ -28,7 +28,8 @@ use crate::render::{
 /// Version of the crop rendering (renderer settings, view sampling, cutting). Part of every
 /// cache key: bump it when rendered crops would change, so that old caches are not read.
 /// 2: shadows with one bilinear comparison tap instead of 3x3 PCF.
-pub const RENDER_CROPS_VERSION: u32 = 2;
+/// 3: the shadow lookup offsets along the vertex normal (projected in the vertex shader).
+pub const RENDER_CROPS_VERSION: u32 = 3;
 
 /// Meshes uploaded before the renderer is rebuilt (the renderer keeps every upload).
 const MESHES_PER_RENDERER: usize = 1500;

@@ -20,14 +20,20 @@
 //!   (ties go to the nearer surface), so ids never blend at edges and a pixel belongs to an
 //!   object when about its centre does; its depth is the mean depth-buffer value over the
 //!   samples of that id, made metric (on a plane: the exact depth at the pixel centre).
+//!   With [`RenderConfig::msaa_samples`] = 1 the main pass writes the final `R32Uint` ids and
+//!   metric depth (camera z of the interpolated surface point) itself and no resolve runs; a
+//!   pixel then belongs to the surface covering its centre.
 //!
 //! # Passes (one submission per frame)
 //! 1. Shadow: depth-only pass from the key light (orthographic, fitted to the scene bounds)
 //!    into a shadow atlas (one tile per view in batch rendering).
 //! 2. Main (4x MSAA): colour (`Rgba8UnormSrgb`, resolved), id (`R32Float`, exact integers),
-//!    depth (`Depth32Float`). Lambert + Blinn-Phong key light with 2x2 PCF shadows, hemisphere
-//!    ambient, base colour times an optional sRGB texture (mipmapped).
-//! 3. Resolve: ids (sample majority) into `R32Uint`, depth into `R32Float` metres.
+//!    depth (`Depth32Float`). Lambert + Blinn-Phong key light with 2x2 PCF shadows (the
+//!    shadow-map position is projected per vertex), hemisphere ambient, base colour times an
+//!    optional sRGB texture (mipmapped). Meshes without a texture draw with a pipeline that
+//!    skips the texture sample (a CPU adapter would otherwise run it masked). With one
+//!    sample: colour, id (`R32Uint`) and metric depth (`R32Float`) are final here.
+//! 3. Resolve (4x only): ids (sample majority) into `R32Uint`, depth into `R32Float` metres.
 //! 4. Copies into mappable buffers with 256-byte row padding ([`ReadbackLayout`]).
 
 mod batch;

@@ -91,6 +91,7 @@ struct FrameUniform {
     shadow_rect: [f32; 4],
     material: [f32; 4],
     shadow: [f32; 4],
+    camera_axis: [f32; 4],
 }
 
 #[repr(C)]
@@ -106,6 +107,8 @@ struct GpuMesh {
     index: wgpu::Buffer,
     index_count: u32,
     material: wgpu::BindGroup,
+    /// Whether `material` holds the mesh's own texture (else a white texel).
+    textured: bool,
     base_colour: [f32; 4],
     aabb_m: ([f32; 3], [f32; 3]),
 }
@@ -117,13 +120,16 @@ pub(crate) struct Targets {
     colour_ms: Option<wgpu::TextureView>,
     colour: wgpu::Texture,
     colour_view: wgpu::TextureView,
-    id_ms: wgpu::TextureView,
+    /// Multisampled ids (4x only; one sample draws the ids straight into `id`).
+    id_ms: Option<wgpu::TextureView>,
+    /// The depth buffer (multisampled with 4x).
     depth_ms: wgpu::TextureView,
     id: wgpu::Texture,
     id_view: wgpu::TextureView,
     depth: wgpu::Texture,
     depth_view: wgpu::TextureView,
-    resolve_bg: wgpu::BindGroup,
+    /// Inputs of the id/depth resolve (4x only).
+    resolve_bg: Option<wgpu::BindGroup>,
     colour_rb: wgpu::Buffer,
     id_rb: wgpu::Buffer,
     depth_rb: wgpu::Buffer,
@@ -162,10 +168,14 @@ pub(crate) struct ViewPlan {
 pub struct Renderer {
     gpu: Gpu,
     config: RenderConfig,
+    /// The main pass of meshes with a texture.
     main_pipeline: wgpu::RenderPipeline,
+    /// The main pass of meshes without one (no albedo sample).
+    untextured_pipeline: wgpu::RenderPipeline,
     id_pipeline: wgpu::RenderPipeline,
     shadow_pipeline: wgpu::RenderPipeline,
-    resolve_pipeline: wgpu::RenderPipeline,
+    /// The id/depth resolve (4x only).
+    resolve_pipeline: Option<wgpu::RenderPipeline>,
     frame_bgl: wgpu::BindGroupLayout,
     draw_bgl: wgpu::BindGroupLayout,
     material_bgl: wgpu::BindGroupLayout,
@@ -222,20 +232,6 @@ fn uniform_entry(size: u64, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLa
             min_binding_size: wgpu::BufferSize::new(size),
         },
         count: None,
-    }
-}
-
-/// The resolve shader for a sample count (1 uses single-sample texture types).
-fn resolve_source(samples: u32) -> String {
-    let src = include_str!("resolve.wgsl").replace(
-        "const SAMPLES: i32 = 4;",
-        &format!("const SAMPLES: i32 = {samples};"),
-    );
-    if samples > 1 {
-        src
-    } else {
-        src.replace("texture_multisampled_2d<f32>", "texture_2d<f32>")
-            .replace("texture_depth_multisampled_2d", "texture_depth_2d")
     }
 }
 
@@ -408,7 +404,7 @@ impl Renderer {
                     ty: wgpu::BindingType::Texture {
                         sample_type: wgpu::TextureSampleType::Float { filterable: false },
                         view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: samples > 1,
+                        multisampled: true,
                     },
                     count: None,
                 },
@@ -418,7 +414,7 @@ impl Renderer {
                     ty: wgpu::BindingType::Texture {
                         sample_type: wgpu::TextureSampleType::Depth,
                         view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: samples > 1,
+                        multisampled: true,
                     },
                     count: None,
                 },
@@ -439,10 +435,9 @@ impl Renderer {
             label: Some("handme shaders"),
             source: wgpu::ShaderSource::Wgsl(include_str!("shaders.wgsl").into()),
         });
-        let resolve_module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("handme resolve"),
-            source: wgpu::ShaderSource::Wgsl(resolve_source(samples).into()),
-        });
+        // One sample: the main and id-only passes write the final R32Uint ids and metric depth
+        // themselves, so no resolve pass runs.
+        let direct = samples == 1;
 
         let full_layout = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("main"),
@@ -489,27 +484,45 @@ impl Renderer {
             mask: !0,
             alpha_to_coverage_enabled: false,
         };
-        let main_pipeline = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("main"),
-            layout: Some(&full_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout.clone())],
-            },
-            primitive,
-            depth_stencil: Some(depth_state(Default::default())),
-            multisample: msaa,
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(COLOUR_FORMAT.into()), Some(ID_MS_FORMAT.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let main_targets: Vec<Option<wgpu::ColorTargetState>> = if direct {
+            vec![
+                Some(COLOUR_FORMAT.into()),
+                Some(ID_FORMAT.into()),
+                Some(LINEAR_DEPTH_FORMAT.into()),
+            ]
+        } else {
+            vec![Some(COLOUR_FORMAT.into()), Some(ID_MS_FORMAT.into())]
+        };
+        // Two main pipelines: meshes with a texture, and without (no albedo sample).
+        let main_with = |textured: bool| {
+            let constants = [("TEXTURED", if textured { 1.0 } else { 0.0 })];
+            dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(if textured { "main textured" } else { "main" }),
+                layout: Some(&full_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(vertex_layout.clone())],
+                },
+                primitive,
+                depth_stencil: Some(depth_state(Default::default())),
+                multisample: msaa,
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some(if direct { "fs_main_direct" } else { "fs_main" }),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
+                    targets: &main_targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let main_pipeline = main_with(true);
+        let untextured_pipeline = main_with(false);
         let id_pipeline = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("id only"),
             layout: Some(&id_layout),
@@ -524,9 +537,9 @@ impl Renderer {
             multisample: msaa,
             fragment: Some(wgpu::FragmentState {
                 module: &module,
-                entry_point: Some("fs_id"),
+                entry_point: Some(if direct { "fs_id_direct" } else { "fs_id" }),
                 compilation_options: Default::default(),
-                targets: &[Some(ID_MS_FORMAT.into())],
+                targets: &[Some(if direct { ID_FORMAT } else { ID_MS_FORMAT }.into())],
             }),
             multiview_mask: None,
             cache: None,
@@ -551,26 +564,32 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
-        let resolve_pipeline = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("resolve"),
-            layout: Some(&resolve_layout),
-            vertex: wgpu::VertexState {
-                module: &resolve_module,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &resolve_module,
-                entry_point: Some("fs_resolve"),
-                compilation_options: Default::default(),
-                targets: &[Some(ID_FORMAT.into()), Some(LINEAR_DEPTH_FORMAT.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
+        let resolve_pipeline = (!direct).then(|| {
+            let resolve_module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("handme resolve"),
+                source: wgpu::ShaderSource::Wgsl(include_str!("resolve.wgsl").into()),
+            });
+            dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("resolve"),
+                layout: Some(&resolve_layout),
+                vertex: wgpu::VertexState {
+                    module: &resolve_module,
+                    entry_point: Some("vs_fullscreen"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: None,
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &resolve_module,
+                    entry_point: Some("fs_resolve"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(ID_FORMAT.into()), Some(LINEAR_DEPTH_FORMAT.into())],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
         });
 
         let resolve_ubo = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -667,6 +686,7 @@ impl Renderer {
             gpu,
             config,
             main_pipeline,
+            untextured_pipeline,
             id_pipeline,
             shadow_pipeline,
             resolve_pipeline,
@@ -856,6 +876,7 @@ impl Renderer {
             index,
             index_count: mesh.indices.len() as u32,
             material,
+            textured: texture_view.is_some(),
             base_colour: mesh.material.base_color_linear,
             aabb_m,
         });
@@ -1005,12 +1026,14 @@ impl Renderer {
             1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
-        let id_ms = tex(
-            "id ms",
-            ID_MS_FORMAT,
-            samples,
-            U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
-        );
+        let id_ms = (samples > 1).then(|| {
+            tex(
+                "id ms",
+                ID_MS_FORMAT,
+                samples,
+                U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+            )
+        });
         let depth_ms = tex(
             "depth ms",
             DEPTH_FORMAT,
@@ -1024,25 +1047,27 @@ impl Renderer {
             1,
             U::RENDER_ATTACHMENT | U::COPY_SRC,
         );
-        let id_ms_view = id_ms.create_view(&Default::default());
+        let id_ms_view = id_ms.map(|t| t.create_view(&Default::default()));
         let depth_ms_view = depth_ms.create_view(&Default::default());
-        let resolve_bg = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("resolve"),
-            layout: &self.resolve_bgl,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&id_ms_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&depth_ms_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: self.resolve_ubo.as_entire_binding(),
-                },
-            ],
+        let resolve_bg = id_ms_view.as_ref().map(|id_ms_view| {
+            dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("resolve"),
+                layout: &self.resolve_bgl,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(id_ms_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&depth_ms_view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: self.resolve_ubo.as_entire_binding(),
+                    },
+                ],
+            })
         });
         let layout = ReadbackLayout {
             width,
@@ -1084,6 +1109,8 @@ impl Renderer {
         let cam = view.camera;
         let clip = cam.clip_from_world(self.config.near_m, self.config.far_m);
         let eye = cam.world_from_camera.translation.vector;
+        let axis = cam.world_from_camera.rotation * Vector3::z();
+        let axis = [axis.x, axis.y, axis.z];
         let l = view.lighting;
         let dir = l
             .to_key_light_world
@@ -1151,6 +1178,7 @@ impl Renderer {
                 if shadows_on { 1.0 } else { 0.0 },
                 0.0,
             ],
+            camera_axis: rgb4(axis.map(|c| c as f32), 0.0),
         }
     }
 
@@ -1243,6 +1271,8 @@ impl Renderer {
         exclude: bool,
     ) {
         pass.set_bind_group(0, &self.frame_bg, &[plan.frame_offset]);
+        // With materials, the main pipeline follows the mesh's texture (set when it changes).
+        let mut textured = None;
         for &(off, mesh, item) in &plan.draws {
             // Draw only `id` (exclude = false) or everything but `id` (exclude = true).
             if let Some((id, items)) = filter_id
@@ -1253,6 +1283,14 @@ impl Renderer {
             let m = &self.meshes[mesh];
             pass.set_bind_group(1, &self.draw_bg, &[off]);
             if with_material {
+                if textured != Some(m.textured) {
+                    pass.set_pipeline(if m.textured {
+                        &self.main_pipeline
+                    } else {
+                        &self.untextured_pipeline
+                    });
+                    textured = Some(m.textured);
+                }
                 pass.set_bind_group(2, &m.material, &[]);
             }
             pass.set_vertex_buffer(0, m.vertex.slice(..));
@@ -1307,42 +1345,61 @@ impl Renderer {
         plans: &[ViewPlan],
     ) {
         let bg = self.config.background_linear;
+        let mut attachments = vec![
+            Some(wgpu::RenderPassColorAttachment {
+                view: t.colour_ms.as_ref().unwrap_or(&t.colour_view),
+                depth_slice: None,
+                resolve_target: t.colour_ms.as_ref().map(|_| &t.colour_view),
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: f64::from(bg[0]),
+                        g: f64::from(bg[1]),
+                        b: f64::from(bg[2]),
+                        a: 1.0,
+                    }),
+                    store: if t.colour_ms.is_some() {
+                        wgpu::StoreOp::Discard
+                    } else {
+                        wgpu::StoreOp::Store
+                    },
+                },
+            }),
+            Some(wgpu::RenderPassColorAttachment {
+                view: t.id_ms.as_ref().unwrap_or(&t.id_view),
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            }),
+            // One sample: metric depth straight from the main pass (4x resolves it instead).
+            Some(wgpu::RenderPassColorAttachment {
+                view: &t.depth_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            }),
+        ];
+        if t.id_ms.is_some() {
+            attachments.pop();
+        }
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("main"),
-            color_attachments: &[
-                Some(wgpu::RenderPassColorAttachment {
-                    view: t.colour_ms.as_ref().unwrap_or(&t.colour_view),
-                    depth_slice: None,
-                    resolve_target: t.colour_ms.as_ref().map(|_| &t.colour_view),
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: f64::from(bg[0]),
-                            g: f64::from(bg[1]),
-                            b: f64::from(bg[2]),
-                            a: 1.0,
-                        }),
-                        store: if t.colour_ms.is_some() {
-                            wgpu::StoreOp::Discard
-                        } else {
-                            wgpu::StoreOp::Store
-                        },
-                    },
-                }),
-                Some(wgpu::RenderPassColorAttachment {
-                    view: &t.id_ms,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                }),
-            ],
+            color_attachments: &attachments,
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &t.depth_ms,
                 depth_ops: Some(wgpu::Operations {
                     load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
+                    // The multisampled depth feeds the resolve; one sample's is not read.
+                    store: if t.id_ms.is_some() {
+                        wgpu::StoreOp::Store
+                    } else {
+                        wgpu::StoreOp::Discard
+                    },
                 }),
                 stencil_ops: None,
             }),
@@ -1371,7 +1428,7 @@ impl Renderer {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("id only"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &t.id_ms,
+                view: t.id_ms.as_ref().unwrap_or(&t.id_view),
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
@@ -1396,14 +1453,18 @@ impl Renderer {
         self.draw_list(&mut pass, plan, false, Some((id, view.items)), false);
     }
 
-    /// Resolves ids and depth of the whole target, or only inside `scissor` (`x, y, w, h`;
-    /// the rest is cleared to 0).
+    /// Resolves the multisampled ids and depth of the whole target, or only inside `scissor`
+    /// (`x, y, w, h`; the rest is cleared to 0). Nothing to do with one sample, whose passes
+    /// write the final ids and depth.
     pub(crate) fn encode_resolve(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         t: &Targets,
         scissor: Option<[u32; 4]>,
     ) {
+        let (Some(pipeline), Some(bg)) = (&self.resolve_pipeline, &t.resolve_bg) else {
+            return;
+        };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("resolve ids and depth"),
             color_attachments: &[
@@ -1428,8 +1489,8 @@ impl Renderer {
             ],
             ..Default::default()
         });
-        pass.set_pipeline(&self.resolve_pipeline);
-        pass.set_bind_group(0, &t.resolve_bg, &[]);
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, bg, &[]);
         if let Some([x, y, w, h]) = scissor {
             pass.set_scissor_rect(x, y, w, h);
         }

@@ -2,7 +2,7 @@
 
 // ---- resolve: the multisampled id and depth into single-sample targets ----
 
-// Replaced by the renderer with its sample count (1 also swaps the texture types).
+// The renderer resolves only 4x targets (one sample writes ids and depth directly).
 const SAMPLES: i32 = 4;
 
 struct ResolveU {

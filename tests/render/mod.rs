@@ -20,7 +20,26 @@ use crate::common;
 
 fn renderer() -> Option<MutexGuard<'static, Renderer>> {
     static R: OnceLock<Option<Mutex<Renderer>>> = OnceLock::new();
-    let r = R.get_or_init(|| match Renderer::new(RenderConfig::default()) {
+    shared_renderer(&R, RenderConfig::default())
+}
+
+/// A shared renderer with one sample per pixel (its main pass writes ids and depth itself).
+fn renderer_1x() -> Option<MutexGuard<'static, Renderer>> {
+    static R: OnceLock<Option<Mutex<Renderer>>> = OnceLock::new();
+    shared_renderer(
+        &R,
+        RenderConfig {
+            msaa_samples: 1,
+            ..RenderConfig::default()
+        },
+    )
+}
+
+fn shared_renderer(
+    r: &'static OnceLock<Option<Mutex<Renderer>>>,
+    config: RenderConfig,
+) -> Option<MutexGuard<'static, Renderer>> {
+    let r = r.get_or_init(|| match Renderer::new(config) {
         Ok(r) => {
             eprintln!(
                 "render tests on {}",
@@ -278,6 +297,24 @@ fn no_such_adapter_gives_clear_error() {
 #[test]
 fn unit_cube_mask_bbox_and_depth_match_projection() {
     let Some(mut r) = renderer() else { return };
+    check_unit_cube(&mut r);
+}
+
+#[test]
+fn unit_cube_mask_bbox_and_depth_match_projection_with_one_sample() {
+    let Some(mut r) = renderer_1x() else { return };
+    check_unit_cube(&mut r);
+}
+
+/// The mask's bounding box against the analytic projection of the corners: within 1 px with
+/// 4x (the id covering most of a pixel's samples), 1.5 px with one sample (a pixel counts when
+/// its centre is covered, and the extremes here are single corners).
+fn check_unit_cube(r: &mut Renderer) {
+    let tolerance_px = if r.config().msaa_samples == 1 {
+        1.5
+    } else {
+        1.0
+    };
     let cube = r.upload_mesh(&cuboid([1.0; 3], [0.7, 0.5, 0.3])).unwrap();
     // The camera looks along world +y; the cube turns about y, so its front face (y = -0.5
     // in the cube frame) stays square to the optical axis at 2.5 m.
@@ -323,7 +360,7 @@ fn unit_cube_mask_bbox_and_depth_match_projection() {
     let want = [lo[0], lo[1], hi[0], hi[1]];
     for k in 0..4 {
         assert!(
-            (got[k] - want[k]).abs() <= 1.0,
+            (got[k] - want[k]).abs() <= tolerance_px,
             "bbox {got:?} vs analytic {want:?}"
         );
     }
@@ -395,7 +432,80 @@ fn segmentation_ids_map_to_their_objects() {
     let (scene, camera, points) = tabletop(&mut r, 200, 150);
     let f = r.render(&scene, &camera).unwrap();
     dump("tabletop", &f);
-    for (id, p) in &points {
+    check_ids(&f, &camera, &points);
+}
+
+#[test]
+fn segmentation_ids_map_to_their_objects_with_one_sample() {
+    let Some(mut r) = renderer_1x() else { return };
+    let (scene, camera, points) = tabletop(&mut r, 200, 150);
+    let f = r.render(&scene, &camera).unwrap();
+    check_ids(&f, &camera, &points);
+}
+
+/// One sample writes ids and metric depth in the main pass, four resolve them afterwards:
+/// the two agree but for edge pixels, and so do the unoccluded pixel counts (the smallest
+/// object here has about 60 pixels, a third of them on its outline).
+#[test]
+fn one_sample_ids_depth_and_unoccluded_counts_agree_with_four() {
+    let Some(mut r4) = renderer() else { return };
+    let Some(mut r1) = renderer_1x() else { return };
+    let (scene4, camera, _) = tabletop(&mut r4, 200, 150);
+    let (scene1, _, _) = tabletop(&mut r1, 200, 150);
+    let (f4, f1) = (
+        r4.render(&scene4, &camera).unwrap(),
+        r1.render(&scene1, &camera).unwrap(),
+    );
+    let n = f4.ids.len();
+    let same: Vec<usize> = (0..n).filter(|&k| f4.ids[k] == f1.ids[k]).collect();
+    assert!(
+        same.len() as f64 > 0.98 * n as f64,
+        "ids agree on {} of {n} pixels",
+        same.len()
+    );
+    // Depth: within 1 mm on nearly every pixel inside an object's mask (a pixel on a crease of
+    // one object differs: 4x averages the depth of its samples on both faces), within 1 cm on
+    // all of them.
+    let w = f4.width as usize;
+    let (mut inside, mut close) = (0usize, 0usize);
+    for &k in &same {
+        let inner = k % w > 0
+            && k % w < w - 1
+            && k >= w
+            && k < n - w
+            && [k - 1, k + 1, k - w, k + w]
+                .iter()
+                .all(|&j| f4.ids[j] == f4.ids[k] && f1.ids[j] == f4.ids[k]);
+        if inner && f4.ids[k] != 0 {
+            let (a, b) = (f4.depth_m[k], f1.depth_m[k]);
+            assert!(
+                (a - b).abs() < 1e-2,
+                "pixel {k}: depth {a} m (4x) vs {b} m (1x)"
+            );
+            inside += 1;
+            close += usize::from((a - b).abs() < 1e-3);
+        } else if f4.ids[k] == 0 {
+            assert_eq!(f1.depth_m[k], 0.0, "background depth at pixel {k}");
+        }
+    }
+    eprintln!("depth within 1 mm on {close} of {inside} mask pixels");
+    assert!(inside > 10_000 && close as f64 > 0.99 * inside as f64);
+    let (u4, u1) = (
+        r4.unoccluded_pixel_counts(&scene4, &camera).unwrap(),
+        r1.unoccluded_pixel_counts(&scene1, &camera).unwrap(),
+    );
+    assert_eq!(u4.keys().collect::<Vec<_>>(), u1.keys().collect::<Vec<_>>());
+    for (id, &a) in &u4 {
+        let b = u1[id];
+        assert!(
+            a > 20 && (a as f64 - b as f64).abs() <= 0.1 * a as f64 + 2.0,
+            "id {id}: {a} unoccluded pixels (4x) vs {b} (1x)"
+        );
+    }
+}
+
+fn check_ids(f: &Frame, camera: &Camera, points: &[(u32, Point3<f64>)]) {
+    for (id, p) in points {
         let uv = camera.project_world(p).unwrap();
         let (x, y) = (uv[0].round(), uv[1].round());
         assert!(
