@@ -545,3 +545,41 @@ fn bench_with_assets_uses_the_real_scans() {
     assert!(stderr.contains("scans"), "{stderr}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// An episode whose answer is out of view fails as `target_not_visible` (not `wrong_object`,
+/// which blames the retriever), and still records the grasp of what the policy chose.
+#[test]
+fn a_target_out_of_view_fails_as_not_visible() {
+    let out = tmp_dir("hidden");
+    let mut cfg = config(&out, RetrieverSpec::Oracle, 6, 1);
+    cfg.scenes = vec![root().join("tests/fixtures/bench/hidden_target.toml")];
+    let res = run(&cfg);
+    assert_eq!(res.records.len(), 6);
+    let mut hidden = 0;
+    for r in &res.records {
+        let seen: Vec<&str> = r
+            .candidates
+            .iter()
+            .filter(|c| c.visible)
+            .map(|c| c.class_id.as_str())
+            .collect();
+        assert_eq!(seen, ["scissors"], "only the scissors are in view: {r:?}");
+        if r.candidates.iter().any(|c| c.affords && c.visible) {
+            assert_ne!(r.failure.as_deref(), Some("target_not_visible"), "{r:?}");
+            continue;
+        }
+        hidden += 1;
+        assert_ne!(r.verb, "cut", "the scissors in view answer \"cut\"");
+        assert!(!r.retrieval_top1 && !r.end_to_end_success);
+        assert_eq!(r.failure.as_deref(), Some("target_not_visible"), "{r:?}");
+        assert!(
+            r.failure_detail.contains("mug") && r.failure_detail.contains(&r.verb),
+            "{}",
+            r.failure_detail
+        );
+        assert_eq!(r.chosen.as_deref(), Some(r.candidates[0].name.as_str()));
+        assert!(r.grasp.is_some(), "the chosen object was still grasped");
+    }
+    assert!(hidden > 0, "some episode asks for the mug's verbs");
+    let _ = std::fs::remove_dir_all(&out);
+}

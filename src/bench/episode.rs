@@ -607,7 +607,24 @@ pub fn run_episode(
             rec.timing.execute_s = (grasp_wall - rec.timing.plan_s).max(0.0);
             rec.grasp_success = o.success;
             rec.end_to_end_success = o.success && rec.retrieval_top1;
-            if let Some(f) = o.failure {
+            if !truth.contains(&true) {
+                // No visible candidate affords the verb: retrieval could not succeed, whatever
+                // the grasp of the chosen object did (its outcome stays in `grasp`).
+                let hidden: Vec<&str> = rec
+                    .candidates
+                    .iter()
+                    .filter(|c| !c.visible && rec.truth.contains(&c.name))
+                    .map(|c| c.name.as_str())
+                    .collect();
+                rec.failure = Some("target_not_visible".into());
+                rec.failure_detail = format!(
+                    "no visible object affords \"{}\" ({} not visible from the camera); \
+                     the policy chose {}",
+                    spec.verb,
+                    hidden.join(", "),
+                    o.object
+                );
+            } else if let Some(f) = o.failure {
                 rec.failure = Some(f.as_str().into());
                 rec.failure_detail = o.detail.clone();
             } else if !rec.retrieval_top1 {

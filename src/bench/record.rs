@@ -125,8 +125,10 @@ pub struct EpisodeRecord {
     pub end_to_end_success: bool,
     /// Why the episode did not succeed end to end (`None` on success): a design.md reason
     /// (`no_visible_candidates`, `policy_error`, `policy_timeout`, a grasp failure),
-    /// `wrong_object` (the grasp succeeded on an object that does not afford the verb), or
-    /// `setup_failed` (the scene could not be built, e.g. placement failed).
+    /// `target_not_visible` (objects are visible, but none that affords the verb: the episode
+    /// cannot succeed; the grasp of the chosen object is still recorded), `wrong_object` (the
+    /// grasp succeeded on an object that does not afford the verb), or `setup_failed` (the
+    /// scene could not be built, e.g. placement failed).
     pub failure: Option<String>,
     /// A human-readable note on the failure (empty on success).
     pub failure_detail: String,

@@ -245,7 +245,11 @@ fn outcome_class(outcome: &str) -> &'static str {
     match outcome {
         "success" => "ok",
         "wrong_object" => "warn",
-        "no_visible_candidates" | "policy_error" | "policy_timeout" | "setup_failed" => "muted",
+        "no_visible_candidates"
+        | "target_not_visible"
+        | "policy_error"
+        | "policy_timeout"
+        | "setup_failed" => "muted",
         _ => "bad",
     }
 }
