@@ -532,6 +532,57 @@ fn lr_schedules_and_jittered_training_are_deterministic() {
     );
 }
 
+/// The contrastive term trains deterministically, changes the model, lowers its loss, and
+/// bad settings name their field.
+#[test]
+fn contrastive_training_is_deterministic_and_checks_its_settings() {
+    let classes = classes();
+    let crops = SyntheticCrops::new(&classes, 32);
+    let imgs = crops.crops("class_05", 5, 1).unwrap();
+    let plain = small_config(23, 40);
+    let config = plain
+        .clone()
+        .with_contrastive_weight(1.0)
+        .with_contrastive_temperature(0.2);
+    let run = |name: &str, config: &TrainConfig| {
+        let dir = tmp_dir(name);
+        let summary = train(config, &classes, &crops, &dir, |_| {}).unwrap();
+        let s = EmbeddingModel::load(&dir)
+            .unwrap()
+            .score("I need an item that can pour", &imgs)
+            .unwrap();
+        (summary, s.iter().map(|x| x.to_bits()).collect::<Vec<u32>>())
+    };
+    let (summary, a) = run("contrastive-a", &config);
+    assert!(
+        summary.final_loss < summary.first_loss,
+        "loss {} -> {}",
+        summary.first_loss,
+        summary.final_loss
+    );
+    assert_eq!(a, run("contrastive-b", &config).1, "drawn from the seed");
+    assert_ne!(
+        a,
+        run("contrastive-c", &plain).1,
+        "the term changed nothing"
+    );
+    for (field, bad) in [
+        (
+            "contrastive_temperature",
+            config.clone().with_contrastive_temperature(0.0),
+        ),
+        (
+            "contrastive_weight",
+            config.clone().with_contrastive_weight(-1.0),
+        ),
+    ] {
+        let msg = train(&bad, &classes, &crops, &tmp_dir("contrastive-bad"), |_| {})
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains(field), "{msg}");
+    }
+}
+
 #[test]
 fn colour_jitter_turns_hue_scales_saturation_and_keeps_greys() {
     let apply = |m: &[[f32; 3]; 3], rgb: [f32; 3]| {

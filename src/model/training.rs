@@ -1,5 +1,6 @@
-//! The training loop: cosine embedding loss on command–crop pairs, Adam, per-epoch metrics
-//! and held-out accuracy, and the files a trained model directory holds.
+//! The training loop: cosine embedding loss on command–crop pairs (plus an optional in-batch
+//! contrastive term), Adam, per-epoch metrics and held-out accuracy, and the files a trained
+//! model directory holds.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -64,6 +65,15 @@ pub struct TrainConfig {
     /// Margin of the cosine embedding loss for negative pairs (default: 0.0).
     #[config(default = 0.0)]
     pub margin: f32,
+    /// Weight of a contrastive term added to the cosine embedding loss (default: 0.0, the
+    /// paper's loss alone): for each positive pair of a batch, the cross-entropy of picking
+    /// its crop among the batch's crops of classes that do not afford its verb, like an
+    /// evaluation task, see [`contrastive_loss`].
+    #[config(default = 0.0)]
+    pub contrastive_weight: f32,
+    /// Softmax temperature of the contrastive term, on cosines (default: 0.1).
+    #[config(default = 0.1)]
+    pub contrastive_temperature: f32,
     /// Evaluation runs on the held-out classes after each epoch; 0 skips it (default: 1).
     #[config(default = 1)]
     pub eval_runs: usize,
@@ -145,8 +155,75 @@ impl TrainConfig {
                 "a cosine margin in [-1, 1]",
             );
         }
+        if !(self.contrastive_weight >= 0.0 && self.contrastive_weight.is_finite()) {
+            return bad(
+                "contrastive_weight",
+                self.contrastive_weight.to_string(),
+                "a finite number >= 0",
+            );
+        }
+        if !(self.contrastive_temperature > 0.0 && self.contrastive_temperature <= 1.0) {
+            return bad(
+                "contrastive_temperature",
+                self.contrastive_temperature.to_string(),
+                "a temperature in (0, 1]",
+            );
+        }
         Ok(())
     }
+}
+
+/// The masks of [`contrastive_loss`] for a batch: `allowed[b][j]` = 1 when crop `j` may
+/// compete with pair `b`'s own crop (`j == b`, or `j`'s class does not afford `b`'s verb);
+/// `positive[b]` = 1 for the positive pairs.
+pub(crate) fn contrastive_masks(
+    batch: &[super::Pair],
+    classes: &[ClassRecord],
+    device: &Device,
+) -> (Tensor<2>, Tensor<1>) {
+    let n = batch.len();
+    let mut allowed = vec![0f32; n * n];
+    for (b, p) in batch.iter().enumerate() {
+        for (j, q) in batch.iter().enumerate() {
+            if j == b || !classes[q.class].affords(&p.verb) {
+                allowed[b * n + j] = 1.0;
+            }
+        }
+    }
+    let positive: Vec<f32> = batch
+        .iter()
+        .map(|p| if p.target > 0 { 1.0 } else { 0.0 })
+        .collect();
+    (
+        Tensor::from_data(TensorData::new(allowed, [n, n]), device),
+        Tensor::from_data(TensorData::new(positive, [n]), device),
+    )
+}
+
+/// Contrastive loss on command embeddings `t` and crop embeddings `i` (`[B, D]`): the mean,
+/// over the rows with `positive` = 1, of `-log softmax_j(cos(t_b, i_j) / temperature)` at
+/// `j = b`, the softmax taken over the `allowed` crops of row `b` (see
+/// [`contrastive_masks`]). 0 when the batch has no positive pair.
+pub(crate) fn contrastive_loss(
+    t: Tensor<2>,
+    i: Tensor<2>,
+    allowed: Tensor<2>,
+    positive: Tensor<1>,
+    temperature: f32,
+) -> Tensor<1> {
+    let unit = |x: Tensor<2>| {
+        let norm = x.clone().powf_scalar(2.0).sum_dim(1).sqrt().clamp_min(1e-8);
+        x / norm
+    };
+    let [n, _] = t.dims();
+    let cos = unit(t).matmul(unit(i).transpose());
+    // Crops that afford the verb (other than the pair's own) drop out of the softmax.
+    let logits = cos.div_scalar(temperature) + (allowed - 1.0).mul_scalar(1e4);
+    let log_p = burn::tensor::activation::log_softmax(logits, 1);
+    let eye = Tensor::<2>::eye(n, &log_p.device());
+    let own = (log_p * eye).sum_dim(1).reshape([n]);
+    let count = positive.clone().sum().clamp_min(1.0);
+    -(own * positive).sum() / count
 }
 
 /// Overlays `user` on `base` (the defaults), rejecting keys the defaults do not have.
@@ -482,7 +559,12 @@ pub fn train(
                 Tensor::<1, Int>::from_data(TensorData::new(targets, [batch.len()]), &device);
             let t = model.text.forward(tokens, last_mask);
             let i = model.image.forward(images);
-            let loss = loss_fn.forward(t, i, targets);
+            let mut loss = loss_fn.forward(t.clone(), i.clone(), targets);
+            if config.contrastive_weight > 0.0 {
+                let (allowed, positive) = contrastive_masks(batch, &data.classes, &device);
+                let c = contrastive_loss(t, i, allowed, positive, config.contrastive_temperature);
+                loss = loss + c.mul_scalar(config.contrastive_weight);
+            }
             let loss_value = f64::from(loss.clone().into_scalar::<f32>());
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             let lr = config
@@ -577,4 +659,41 @@ pub fn train(
 /// model directories keep loading.
 pub fn load_train_config(dir: &Path) -> Result<TrainConfig, ModelError> {
     TrainConfig::load_file(&dir.join(files::TRAIN_CONFIG))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn t2(v: Vec<f32>, n: usize, d: usize) -> Tensor<2> {
+        Tensor::from_data(TensorData::new(v, [n, d]), &training_device())
+    }
+
+    fn t1(v: Vec<f32>) -> Tensor<1> {
+        let n = v.len();
+        Tensor::from_data(TensorData::new(v, [n]), &training_device())
+    }
+
+    #[test]
+    fn contrastive_loss_is_the_softmax_cross_entropy_over_allowed_crops() {
+        // Orthogonal unit embeddings, temperature 1: each row's own cosine is 1, the other 0.
+        let eye = vec![1.0, 0.0, 0.0, 1.0];
+        let loss = |allowed: Vec<f32>, positive: Vec<f32>| {
+            contrastive_loss(
+                t2(eye.clone(), 2, 2),
+                t2(vec![2.0, 0.0, 0.0, 3.0], 2, 2),
+                t2(allowed, 2, 2),
+                t1(positive),
+                1.0,
+            )
+            .into_scalar::<f32>()
+        };
+        let both = (1.0f32 + std::f32::consts::E).ln() - 1.0;
+        assert!((loss(vec![1.0; 4], vec![1.0, 1.0]) - both).abs() < 1e-5);
+        // Row 0 may not compete with crop 1 (it affords row 0's verb): its term is 0.
+        assert!((loss(vec![1.0, 0.0, 1.0, 1.0], vec![1.0, 1.0]) - both / 2.0).abs() < 1e-5);
+        // Only positive rows count; none gives 0.
+        assert!((loss(vec![1.0; 4], vec![0.0, 1.0]) - both).abs() < 1e-5);
+        assert_eq!(loss(vec![1.0; 4], vec![0.0, 0.0]), 0.0);
+    }
 }
