@@ -235,6 +235,19 @@ fn uniform_entry(size: u64, visibility: wgpu::ShaderStages) -> wgpu::BindGroupLa
     }
 }
 
+/// A colour attachment cleared to zero (id 0, depth 0: nothing drawn) and stored.
+fn cleared(view: &wgpu::TextureView) -> Option<wgpu::RenderPassColorAttachment<'_>> {
+    Some(wgpu::RenderPassColorAttachment {
+        view,
+        depth_slice: None,
+        resolve_target: None,
+        ops: wgpu::Operations {
+            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+            store: wgpu::StoreOp::Store,
+        },
+    })
+}
+
 fn srgb_to_linear(c: u8) -> f32 {
     let c = f32::from(c) / 255.0;
     if c <= 0.04045 {
@@ -493,57 +506,56 @@ impl Renderer {
         } else {
             vec![Some(COLOUR_FORMAT.into()), Some(ID_MS_FORMAT.into())]
         };
-        // Two main pipelines: meshes with a texture, and without (no albedo sample).
-        let main_with = |textured: bool| {
-            let constants = [("TEXTURED", if textured { 1.0 } else { 0.0 })];
-            dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(if textured { "main textured" } else { "main" }),
-                layout: Some(&full_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(vertex_layout.clone())],
-                },
-                primitive,
-                depth_stencil: Some(depth_state(Default::default())),
-                multisample: msaa,
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some(if direct { "fs_main_direct" } else { "fs_main" }),
-                    compilation_options: wgpu::PipelineCompilationOptions {
-                        constants: &constants,
-                        ..Default::default()
+        // The pipelines that draw the scene from the camera with `vs_main`.
+        let scene_pipeline =
+            |label: &str,
+             layout: &wgpu::PipelineLayout,
+             entry: &str,
+             constants: &[(&str, f64)],
+             targets: &[Option<wgpu::ColorTargetState>]| {
+                dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs_main"),
+                        compilation_options: Default::default(),
+                        buffers: &[Some(vertex_layout.clone())],
                     },
-                    targets: &main_targets,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let main_pipeline = main_with(true);
-        let untextured_pipeline = main_with(false);
-        let id_pipeline = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("id only"),
-            layout: Some(&id_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout.clone())],
-            },
-            primitive,
-            depth_stencil: Some(depth_state(Default::default())),
-            multisample: msaa,
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some(if direct { "fs_id_direct" } else { "fs_id" }),
-                compilation_options: Default::default(),
-                targets: &[Some(if direct { ID_FORMAT } else { ID_MS_FORMAT }.into())],
-            }),
-            multiview_mask: None,
-            cache: None,
+                    primitive,
+                    depth_stencil: Some(depth_state(Default::default())),
+                    multisample: msaa,
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some(entry),
+                        compilation_options: wgpu::PipelineCompilationOptions {
+                            constants,
+                            ..Default::default()
+                        },
+                        targets,
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+        // Two main pipelines: meshes with a texture, and without (no albedo sample).
+        let main_entry = if direct { "fs_main_direct" } else { "fs_main" };
+        let [main_pipeline, untextured_pipeline] = [1.0, 0.0].map(|textured| {
+            scene_pipeline(
+                "main",
+                &full_layout,
+                main_entry,
+                &[("TEXTURED", textured)],
+                &main_targets,
+            )
         });
+        let id_pipeline = scene_pipeline(
+            "id only",
+            &id_layout,
+            if direct { "fs_id_direct" } else { "fs_id" },
+            &[],
+            &[Some(if direct { ID_FORMAT } else { ID_MS_FORMAT }.into())],
+        );
         let shadow_pipeline = dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("shadow"),
             layout: Some(&id_layout),
@@ -1364,25 +1376,9 @@ impl Renderer {
                     },
                 },
             }),
-            Some(wgpu::RenderPassColorAttachment {
-                view: t.id_ms.as_ref().unwrap_or(&t.id_view),
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            }),
+            cleared(t.id_ms.as_ref().unwrap_or(&t.id_view)),
             // One sample: metric depth straight from the main pass (4x resolves it instead).
-            Some(wgpu::RenderPassColorAttachment {
-                view: &t.depth_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            }),
+            cleared(&t.depth_view),
         ];
         if t.id_ms.is_some() {
             attachments.pop();
@@ -1427,15 +1423,7 @@ impl Renderer {
     ) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("id only"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: t.id_ms.as_ref().unwrap_or(&t.id_view),
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
+            color_attachments: &[cleared(t.id_ms.as_ref().unwrap_or(&t.id_view))],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &t.depth_ms,
                 depth_ops: Some(wgpu::Operations {
@@ -1467,26 +1455,7 @@ impl Renderer {
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("resolve ids and depth"),
-            color_attachments: &[
-                Some(wgpu::RenderPassColorAttachment {
-                    view: &t.id_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                }),
-                Some(wgpu::RenderPassColorAttachment {
-                    view: &t.depth_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                }),
-            ],
+            color_attachments: &[cleared(&t.id_view), cleared(&t.depth_view)],
             ..Default::default()
         });
         pass.set_pipeline(pipeline);
