@@ -40,11 +40,8 @@ pub fn library_with_scans(
 ) -> Result<handme::assets::ObjectLibrary, CliError> {
     let mut lib = library()?;
     if let Some(dir) = assets {
-        let only: Option<Vec<String>> = scene.map(|s| {
-            let placed = s.objects.placed.iter().map(|p| p.class.clone());
-            let pool = s.objects.sample.iter().flat_map(|m| m.pool.iter().cloned());
-            placed.chain(pool).collect()
-        });
+        let only: Option<Vec<String>> =
+            scene.map(|s| s.class_ids().into_iter().map(String::from).collect());
         let used = lib
             .use_scans_of(dir, only.as_deref())
             .map_err(CliError::user)?;

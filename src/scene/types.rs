@@ -46,6 +46,16 @@ impl Scene {
     pub fn camera(&self, name: &str) -> Option<&Camera> {
         self.cameras.iter().find(|c| c.name == name)
     }
+
+    /// Every object class the scene can show (placed, or in the sample pool), sorted, once.
+    pub fn class_ids(&self) -> Vec<&str> {
+        let placed = self.objects.placed.iter().map(|p| p.class.as_str());
+        let pool = self.objects.sample.iter().flat_map(|s| s.pool.iter());
+        let mut ids: Vec<&str> = placed.chain(pool.map(String::as_str)).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids
+    }
 }
 
 /// An sRGB colour, written `"#rrggbb"` in files.

@@ -70,14 +70,8 @@ fn footprint_radius(pieces: &[Vec<[f32; 3]>]) -> f64 {
 /// collision footprint times the class's largest scale variation (a class with a real scan:
 /// the scan's footprint).
 fn context(scene: &Scene, lib: &ObjectLibrary) -> Result<SceneContext, SimError> {
-    let mut ids: Vec<&String> = scene.objects.placed.iter().map(|p| &p.class).collect();
-    if let Some(s) = &scene.objects.sample {
-        ids.extend(s.pool.iter());
-    }
-    ids.sort();
-    ids.dedup();
     let mut ctx = SceneContext::default();
-    for id in ids {
+    for id in scene.class_ids() {
         let class = lib
             .get(id)
             .map_err(|e| asset_err(scene.source.display(), e))?;
@@ -97,7 +91,7 @@ fn context(scene: &Scene, lib: &ObjectLibrary) -> Result<SceneContext, SimError>
             .map(|p| p.points_m.clone())
             .collect();
         ctx.classes.insert(
-            id.clone(),
+            id.to_string(),
             ClassInfo {
                 footprint_radius_m: footprint_radius(&pieces) * scale.max(1.0),
             },
