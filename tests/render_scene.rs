@@ -270,6 +270,37 @@ fn render_command_writes_every_file_and_ids_match_seg() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Only OpenGL adapters (`WGPU_BACKEND=gl`): Mesa's GL cannot render into `R32Float`, which
+/// used to panic inside wgpu when the pipelines were built. Now such an adapter is skipped and
+/// named with its reason; where a GL adapter can render everything, the frame is written.
+#[test]
+fn an_adapter_that_cannot_render_the_formats_gives_a_clear_error() {
+    let dir = scratch("gl-only");
+    let out = dir.join("frame");
+    let o = Command::new(env!("CARGO_BIN_EXE_handme"))
+        .args(["render", "scenes/reference.toml", "--out"])
+        .arg(&out)
+        .env("WGPU_BACKEND", "gl")
+        .env_remove("HANDME_ADAPTER")
+        .current_dir(common::root())
+        .output()
+        .expect("run handme");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    match o.status.code() {
+        Some(0) => assert!(out.join("rgb.png").exists(), "{stderr}"),
+        Some(1) => {
+            assert!(stderr.contains("no usable graphics adapter"), "{stderr}");
+            assert!(stderr.contains("mesa-vulkan-drivers"), "{stderr}");
+            if stderr.contains("Gl,") {
+                assert!(stderr.contains("unusable: cannot render to"), "{stderr}");
+            }
+            assert!(!out.exists(), "no output after a failure");
+        }
+        code => panic!("exit {code:?}, expected 0 or 1 (not a panic): {stderr}"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn render_command_rejects_a_bad_scene_path_and_a_bad_camera() {
     let dir = scratch("bad");

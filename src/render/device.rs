@@ -79,6 +79,34 @@ fn sorted_adapters() -> Vec<wgpu::Adapter> {
     adapters
 }
 
+/// The attachment formats the renderer draws into, and whether each is multisampled when
+/// the renderer is (see `renderer.rs`).
+const ATTACHMENTS: [(wgpu::TextureFormat, bool); 5] = [
+    (wgpu::TextureFormat::Rgba8UnormSrgb, true),
+    (wgpu::TextureFormat::R32Float, true),
+    (wgpu::TextureFormat::Depth32Float, true),
+    (wgpu::TextureFormat::R32Uint, false),
+    (wgpu::TextureFormat::R32Float, false),
+];
+
+/// Why `adapter` cannot run the renderer at `samples` samples a pixel (a format it cannot
+/// render to, such as `R32Float` on OpenGL ES), or `None` when it can.
+fn unusable(adapter: &wgpu::Adapter, samples: u32) -> Option<String> {
+    let missing: Vec<String> = ATTACHMENTS
+        .iter()
+        .filter_map(|&(format, multisampled)| {
+            let f = adapter.get_texture_format_features(format);
+            let n = if multisampled { samples } else { 1 };
+            let ok = f
+                .allowed_usages
+                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT)
+                && f.flags.sample_count_supported(n);
+            (!ok).then(|| format!("{format:?} with {n} sample(s)"))
+        })
+        .collect();
+    (!missing.is_empty()).then(|| format!("cannot render to {}", missing.join(", ")))
+}
+
 /// An adapter with its device and queue.
 pub(crate) struct Gpu {
     pub device: wgpu::Device,
@@ -86,7 +114,10 @@ pub(crate) struct Gpu {
     pub info: wgpu::AdapterInfo,
 }
 
-pub(crate) fn open(choice: &AdapterChoice) -> Result<Gpu, RenderError> {
+/// Opens the best adapter `choice` allows that can render `samples` samples a pixel into
+/// every attachment format; adapters that cannot are skipped, and named with the reason in
+/// the error when none is left.
+pub(crate) fn open(choice: &AdapterChoice, samples: u32) -> Result<Gpu, RenderError> {
     let wanted = match choice {
         AdapterChoice::FromEnv => std::env::var("HANDME_ADAPTER")
             .ok()
@@ -97,15 +128,24 @@ pub(crate) fn open(choice: &AdapterChoice) -> Result<Gpu, RenderError> {
     let adapters = sorted_adapters();
     let found: Vec<String> = adapters
         .iter()
-        .map(|a| adapter_summary(&a.get_info()))
+        .map(|a| {
+            let summary = adapter_summary(&a.get_info());
+            match unusable(a, samples) {
+                Some(why) => format!("{summary}, unusable: {why}"),
+                None => summary,
+            }
+        })
         .collect();
-    let adapter = adapters.into_iter().find(|a| match &wanted {
-        None => true,
-        Some(w) => a
-            .get_info()
-            .name
-            .to_lowercase()
-            .contains(&w.trim().to_lowercase()),
+    let adapter = adapters.into_iter().find(|a| {
+        let named = match &wanted {
+            None => true,
+            Some(w) => a
+                .get_info()
+                .name
+                .to_lowercase()
+                .contains(&w.trim().to_lowercase()),
+        };
+        named && unusable(a, samples).is_none()
     });
     let Some(adapter) = adapter else {
         return Err(RenderError::NoAdapter { wanted, found });

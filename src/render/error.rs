@@ -4,9 +4,10 @@
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RenderError {
-    /// No usable graphics adapter, or none whose name contains the requested substring.
+    /// No usable graphics adapter (one that renders into every attachment format), or none
+    /// whose name contains the requested substring.
     #[error(
-        "no graphics adapter{}: found [{}]; for headless rendering without a GPU install \
+        "no usable graphics adapter{}: found [{}]; for headless rendering without a GPU install \
          Mesa's lavapipe (Debian/Ubuntu: `apt-get install -y mesa-vulkan-drivers libvulkan1`), \
          or set HANDME_ADAPTER to a substring of one of the adapters found",
         wanted.as_ref().map(|w| format!(" matching {w:?}")).unwrap_or_default(),

@@ -343,7 +343,7 @@ impl Renderer {
                 expected: "1 or 4".into(),
             });
         }
-        let gpu = device::open(&config.adapter)?;
+        let gpu = device::open(&config.adapter, config.msaa_samples)?;
         let dev = &gpu.device;
         let align = u64::from(dev.limits().min_uniform_buffer_offset_alignment);
         let uniform_stride = (std::mem::size_of::<FrameUniform>() as u64)
