@@ -141,6 +141,25 @@ fn objects_with_assets_marks_ycb_sources() {
         .filter(|c| c["source"] == "ycb")
         .count();
     assert_eq!(ycb, 23);
+    // A scanned class lists the scan's triangles, size and mass, the proxy's beside them.
+    let mug = json["classes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["id"] == "mug")
+        .unwrap();
+    assert_eq!(mug["source"], "ycb");
+    let tris = mug["triangles"].as_u64().unwrap();
+    let proxy_tris = mug["proxy"]["triangles"].as_u64().unwrap();
+    assert!(
+        tris > proxy_tris,
+        "scan {tris} triangles, proxy {proxy_tris}"
+    );
+    let size: Vec<f64> = serde_json::from_value(mug["size_m"].clone()).unwrap();
+    let proxy_size: Vec<f64> = serde_json::from_value(mug["proxy"]["size_m"].clone()).unwrap();
+    assert_ne!(size, proxy_size);
+    // The YCB mug is about 12 cm across the handle and 8 cm tall.
+    assert!(size.iter().all(|&s| (0.05..0.16).contains(&s)), "{size:?}");
 }
 
 #[test]

@@ -9,8 +9,38 @@ use handme::assets;
 
 use super::{CliError, Outcome};
 
+/// Triangles, extents (m) and mass of what a class is drawn and simulated from.
+#[derive(Clone, Copy)]
+struct Shape {
+    triangles: usize,
+    extents_m: [f64; 3],
+    mass_kg: f64,
+}
+
+/// The shape of a YCB scan: its visual mesh and the mass of its URDF (what the simulation
+/// uses with `--assets`).
+fn scan_shape(entry: &assets::YcbEntry) -> Result<Shape, CliError> {
+    let object = assets::load_ycb(entry).map_err(CliError::user)?;
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for m in &object.visual {
+        if let Some((a, b)) = m.aabb_m() {
+            for k in 0..3 {
+                lo[k] = lo[k].min(f64::from(a[k]));
+                hi[k] = hi[k].max(f64::from(b[k]));
+            }
+        }
+    }
+    Ok(Shape {
+        triangles: object.visual.iter().map(|m| m.triangle_count()).sum(),
+        extents_m: [0, 1, 2].map(|k| (hi[k] - lo[k]).max(0.0)),
+        mass_kg: object.mass_kg.unwrap_or(f64::NAN),
+    })
+}
+
 /// Runs `objects`. With `check`, every class is built and checked; with `assets`, classes
-/// whose YCB scan is present are listed with source `ycb`, and scans without a class too.
+/// whose YCB scan is present are listed with source `ycb` and the scan's triangles, size and
+/// mass (the proxy's are under `proxy` in the JSON), and scans without a class too.
 pub fn run(check: bool, assets_dir: Option<&Path>) -> Result<Outcome, CliError> {
     let lib = super::library()?;
     let scans: BTreeMap<String, assets::YcbEntry> = match assets_dir {
@@ -34,7 +64,16 @@ pub fn run(check: bool, assets_dir: Option<&Path>) -> Result<Outcome, CliError> 
         let report = reports.get(&class.id);
         let scan = class.ycb.as_ref().and_then(|y| scans.get(y));
         let source = if scan.is_some() { "ycb" } else { "proxy" };
-        let extents_m = report.map(|r| r.extents_m).unwrap_or([f64::NAN; 3]);
+        let proxy = Shape {
+            triangles: report.map_or(0, |r| r.triangles),
+            extents_m: report.map(|r| r.extents_m).unwrap_or([f64::NAN; 3]),
+            mass_kg: report.map_or(f64::NAN, |r| r.mass_kg),
+        };
+        let shown = match scan {
+            Some(s) => scan_shape(s)?,
+            None => proxy,
+        };
+        let extents_m = shown.extents_m;
         let mut entry = json!({
             "id": class.id,
             "nouns": class.nouns,
@@ -42,13 +81,18 @@ pub fn run(check: bool, assets_dir: Option<&Path>) -> Result<Outcome, CliError> 
             "source": source,
             "ycb": class.ycb,
             "graspable": class.graspable,
-            "triangles": report.map(|r| r.triangles),
+            "triangles": shown.triangles,
             "size_m": extents_m,
-            "mass_kg": report.map(|r| r.mass_kg),
+            "mass_kg": shown.mass_kg,
             "file": class.source.display().to_string(),
         });
         if let Some(s) = scan {
             entry["scan_dir"] = Value::from(s.dir.display().to_string());
+            entry["proxy"] = json!({
+                "triangles": proxy.triangles,
+                "size_m": proxy.extents_m,
+                "mass_kg": proxy.mass_kg,
+            });
         }
         if check && let Some(r) = report {
             entry["convex_pieces"] = Value::from(r.convex_pieces);
@@ -60,14 +104,14 @@ pub fn run(check: bool, assets_dir: Option<&Path>) -> Result<Outcome, CliError> 
             "{:<22} {:<6} {:>6} {:>20} {:>7.3}  {}\n",
             class.id,
             source,
-            report.map_or(0, |r| r.triangles),
+            shown.triangles,
             format!(
                 "{:.0} x {:.0} x {:.0}",
                 extents_m[0] * 1e3,
                 extents_m[1] * 1e3,
                 extents_m[2] * 1e3
             ),
-            report.map_or(f64::NAN, |r| r.mass_kg),
+            shown.mass_kg,
             class.verbs.join(" ")
         ));
     }
