@@ -484,6 +484,42 @@ fn split_seed_moves_the_split_and_nothing_else_needs_it() {
 }
 
 #[test]
+fn max_train_classes_trains_on_a_seeded_subset_and_keeps_the_test_side() {
+    let classes = classes();
+    let crops = SyntheticCrops::new(&classes, 32);
+    let full = Split::new(&classes, 0.8, 7).unwrap();
+    let dir = tmp_dir("train-subset");
+    let config = small_config(7, 2).with_max_train_classes(Some(10));
+    let summary = train(&config, &classes, &crops, &dir, |_| {}).unwrap();
+    let written = Split::load(&dir.join("split.json")).unwrap();
+    assert_eq!(
+        written.test, full.test,
+        "the held-out classes do not change"
+    );
+    assert_eq!(written.train.len(), 10);
+    assert_eq!(summary.train_classes, 10);
+    assert!(written.train.iter().all(|c| full.train.contains(c)));
+    assert!(written.train.windows(2).all(|w| w[0] < w[1]), "sorted");
+    assert_eq!(written, full.clone().with_train_subset(10, 7), "seeded");
+    assert_ne!(written.train, full.clone().with_train_subset(10, 8).train);
+    assert_eq!(
+        full.clone().with_train_subset(100, 7),
+        full,
+        "k above the count keeps all"
+    );
+    let err = train(
+        &small_config(7, 2).with_max_train_classes(Some(0)),
+        &classes,
+        &crops,
+        &tmp_dir("train-subset-0"),
+        |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("max_train_classes"), "{err}");
+}
+
+#[test]
 fn lr_schedules_and_jittered_training_are_deterministic() {
     assert_eq!(LrSchedule::Constant.rate(1e-3, 7, 10), 1e-3);
     let cos = |step| LrSchedule::Cosine.rate(1e-3, step, 100);
@@ -830,6 +866,43 @@ fn rendered_crop_cache_does_not_render_again() {
             .to_string()
             .contains("no_such_class")
     );
+}
+
+/// `surface` stands the object on a table top: in `context` crops the rows below the object
+/// show it instead of the empty background, and the view is the one drawn without it.
+#[test]
+fn a_surface_shows_under_the_object_in_context_crops() {
+    use handme::model::{CropRenderConfig, CropStyle, RenderedCrops};
+    let lib = handme::assets::ObjectLibrary::bundled().unwrap();
+    let settings = CropRenderConfig::new()
+        .with_tile_px(48)
+        .with_msaa_samples(1)
+        .with_mode(CropStyle::Context);
+    let bare = RenderedCrops::new(lib.clone(), settings.clone(), 32, None)
+        .unwrap()
+        .crops("mug", 3, 5)
+        .unwrap();
+    let on_table = RenderedCrops::new(lib.clone(), settings.clone().with_surface(true), 32, None)
+        .unwrap()
+        .crops("mug", 3, 5)
+        .unwrap();
+    for (k, (a, b)) in bare.iter().zip(&on_table).enumerate() {
+        // The bare crop's corners are the uniform background.
+        let bg = *a.get_pixel(0, 0);
+        assert_eq!(*a.get_pixel(0, 31), bg, "crop {k}");
+        assert_eq!(*a.get_pixel(31, 31), bg, "crop {k}");
+        // Below the object the table top replaces the background.
+        let changed = (0..32).filter(|&x| *b.get_pixel(x, 31) != bg).count();
+        assert!(
+            changed > 24,
+            "crop {k}: {changed} of 32 bottom pixels show the surface"
+        );
+    }
+    let again = RenderedCrops::new(lib, settings.with_surface(true), 32, None)
+        .unwrap()
+        .crops("mug", 3, 5)
+        .unwrap();
+    assert_eq!(again, on_table, "the surface's tone is seeded");
 }
 
 #[test]

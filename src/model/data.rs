@@ -106,6 +106,18 @@ impl Split {
         Ok(Self { train: ids, test })
     }
 
+    /// The split with at most `k` of its training classes, drawn from `seed` (sorted again);
+    /// the held-out classes are unchanged, and the classes left out are on neither side.
+    pub fn with_train_subset(mut self, k: usize, seed: u64) -> Self {
+        if k < self.train.len() {
+            let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, 2));
+            shuffle(&mut self.train, &mut rng);
+            self.train.truncate(k);
+            self.train.sort();
+        }
+        self
+    }
+
     /// Writes the split as JSON.
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
         write_json(path, self)

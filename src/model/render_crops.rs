@@ -21,8 +21,8 @@ use super::crops::{CachedCrops, CropError, CropSource, fnv1a};
 use super::data::sub_seed;
 use crate::assets::{Mesh, ObjectLibrary, YcbEntry, load_ycb};
 use crate::render::{
-    BatchConfig, BatchView, Camera, CropConfig, CropMode, DrawItem, FIRST_OBJECT_ID, Intrinsics,
-    Lighting, MeshId, RenderConfig, Renderer, crops_from_frame,
+    BatchConfig, BatchView, Camera, CropConfig, CropMode, DrawItem, FIRST_OBJECT_ID, ID_TABLE,
+    Intrinsics, Lighting, MeshId, RenderConfig, Renderer, box_mesh, crops_from_frame,
 };
 
 /// Version of the crop rendering (renderer settings, view sampling, cutting). Part of every
@@ -75,6 +75,11 @@ pub struct CropRenderConfig {
     /// Samples per pixel: 4 (antialiased) or 1 (faster on CPU adapters) (default: 4).
     #[config(default = 4)]
     pub msaa_samples: u32,
+    /// Stand each object on a table top (a slab six bounding radii wide, of a seeded grey to
+    /// brown tone) that catches its shadow, so that `context` crops show a support surface
+    /// around the object as scene crops do (default: false, the object alone).
+    #[config(default = false)]
+    pub surface: bool,
 }
 
 impl CropRenderConfig {
@@ -84,6 +89,10 @@ impl CropRenderConfig {
         fnv1a(format!("{text}/{size_px}").as_bytes())
     }
 }
+
+/// The `surface` slab's side and thickness in bounding radii of the object it carries.
+const SURFACE_SIDE: f32 = 6.0;
+const SURFACE_THICKNESS: f32 = 0.05;
 
 /// One object to render: its meshes in its own frame.
 struct Subject {
@@ -97,6 +106,8 @@ struct CropRenderer {
     renderer: RefCell<Option<Renderer>>,
     uploaded: Cell<usize>,
     renders: Cell<usize>,
+    /// The table-top slab of `surface`, uploaded once per renderer.
+    surface_mesh: Cell<Option<MeshId>>,
 }
 
 fn range(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
@@ -145,6 +156,7 @@ impl CropRenderer {
             renderer: RefCell::new(None),
             uploaded: Cell::new(0),
             renders: Cell::new(0),
+            surface_mesh: Cell::new(None),
         })
     }
 
@@ -161,6 +173,7 @@ impl CropRenderer {
             };
             *slot = Some(Renderer::new(config)?);
             self.uploaded.set(0);
+            self.surface_mesh.set(None);
         }
         let Some(renderer) = slot.as_mut() else {
             return Err("no renderer".into());
@@ -195,6 +208,41 @@ impl CropRenderer {
                 let id: MeshId = renderer.upload_mesh(m)?;
                 self.uploaded.set(self.uploaded.get() + 1);
                 items.push(DrawItem::new(id, pose, FIRST_OBJECT_ID));
+            }
+            if s.surface {
+                let slab = match self.surface_mesh.get() {
+                    Some(id) => id,
+                    None => {
+                        let id = renderer.upload_mesh(&box_mesh(
+                            [SURFACE_SIDE, SURFACE_SIDE, SURFACE_THICKNESS],
+                            [1.0; 4],
+                        ))?;
+                        self.surface_mesh.set(Some(id));
+                        id
+                    }
+                };
+                // Its own stream, so that the view and light draws above stay as they were.
+                let mut tone = ChaCha8Rng::seed_from_u64(sub_seed(seed, 0x5afe + k as u64));
+                let r = tone.random_range(0.12..0.6f32);
+                let colour = [
+                    r,
+                    r * tone.random_range(0.7..1.0f32),
+                    r * tone.random_range(0.5..1.0f32),
+                    1.0,
+                ];
+                let top_z = lo.z - centre.z;
+                let mut item = DrawItem::new(
+                    slab,
+                    Isometry3::translation(
+                        0.0,
+                        0.0,
+                        top_z - 0.5 * f64::from(SURFACE_THICKNESS) * radius,
+                    ),
+                    ID_TABLE,
+                );
+                item.scale = radius;
+                item.color_override_linear = Some(colour);
+                items.push(item);
             }
             views.push(BatchView {
                 camera,

@@ -49,6 +49,10 @@ pub struct TrainConfig {
     /// Fraction of classes that train; the rest are held out (default: 0.8, as in the paper).
     #[config(default = 0.8)]
     pub train_fraction: f64,
+    /// Train on only this many of the split's training classes, a subset drawn from the
+    /// split seed (the held-out classes stay the same), to measure how accuracy grows with
+    /// the size of the object library (default: none, every training class).
+    pub max_train_classes: Option<usize>,
     /// Passes over freshly drawn pairs (default: 50, as in the paper).
     #[config(default = 50)]
     pub epochs: usize,
@@ -133,6 +137,9 @@ impl TrainConfig {
         };
         if self.epochs == 0 {
             return bad("epochs", "0".into(), "at least 1");
+        }
+        if self.max_train_classes == Some(0) {
+            return bad("max_train_classes", "0".into(), "at least 1, or left out");
         }
         if self.batch_size < 2 {
             return bad(
@@ -411,7 +418,10 @@ pub fn train(
     mut progress: impl FnMut(Progress),
 ) -> Result<TrainSummary, ModelError> {
     config.validate()?;
-    let split = Split::new(classes, config.train_fraction, config.split_seed())?;
+    let mut split = Split::new(classes, config.train_fraction, config.split_seed())?;
+    if let Some(k) = config.max_train_classes {
+        split = split.with_train_subset(k, config.split_seed());
+    }
     let train_classes = Split::select(&split.train, classes)?;
     let test_classes = Split::select(&split.test, classes)?;
     let data = TrainingData::new(train_classes, &held_out_nouns(&test_classes), &config.data)?;
