@@ -134,20 +134,11 @@ fn objects_with_assets_marks_ycb_sources() {
     let assets = shared.join("assets");
     let (code, json, stderr) = handme(&["objects", "--json", "--assets", assets.to_str().unwrap()]);
     assert_eq!(code, 0, "{stderr}");
-    let ycb = json["classes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|c| c["source"] == "ycb")
-        .count();
+    let classes = json["classes"].as_array().unwrap();
+    let ycb = classes.iter().filter(|c| c["source"] == "ycb").count();
     assert_eq!(ycb, 23);
     // A scanned class lists the scan's triangles, size and mass, the proxy's beside them.
-    let mug = json["classes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|c| c["id"] == "mug")
-        .unwrap();
+    let mug = classes.iter().find(|c| c["id"] == "mug").unwrap();
     assert_eq!(mug["source"], "ycb");
     let tris = mug["triangles"].as_u64().unwrap();
     let proxy_tris = mug["proxy"]["triangles"].as_u64().unwrap();

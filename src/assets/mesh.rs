@@ -75,6 +75,20 @@ impl Mesh {
         Some((lo, hi))
     }
 
+    /// Axis-aligned bounds `(min, max)` in metres of several meshes in one frame, or `None`
+    /// when none has a vertex.
+    pub fn union_aabb_m(meshes: &[Mesh]) -> Option<([f64; 3], [f64; 3])> {
+        let mut bounds: Option<([f64; 3], [f64; 3])> = None;
+        for (a, b) in meshes.iter().filter_map(Mesh::aabb_m) {
+            let (lo, hi) = bounds.get_or_insert(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]));
+            for k in 0..3 {
+                lo[k] = lo[k].min(f64::from(a[k]));
+                hi[k] = hi[k].max(f64::from(b[k]));
+            }
+        }
+        bounds
+    }
+
     /// Signed volume in cubic metres (positive when the triangles wind outward). Meaningful
     /// for closed meshes only.
     pub fn signed_volume_m3(&self) -> f64 {

@@ -21,16 +21,7 @@ struct Shape {
 /// uses with `--assets`).
 fn scan_shape(entry: &assets::YcbEntry) -> Result<Shape, CliError> {
     let object = assets::load_ycb(entry).map_err(CliError::user)?;
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for m in &object.visual {
-        if let Some((a, b)) = m.aabb_m() {
-            for k in 0..3 {
-                lo[k] = lo[k].min(f64::from(a[k]));
-                hi[k] = hi[k].max(f64::from(b[k]));
-            }
-        }
-    }
+    let (lo, hi) = assets::Mesh::union_aabb_m(&object.visual).unwrap_or_default();
     Ok(Shape {
         triangles: object.visual.iter().map(|m| m.triangle_count()).sum(),
         extents_m: [0, 1, 2].map(|k| (hi[k] - lo[k]).max(0.0)),

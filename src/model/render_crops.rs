@@ -119,19 +119,8 @@ fn range(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
 }
 
 fn aabb(meshes: &[Mesh]) -> Option<(Vector3<f64>, Vector3<f64>)> {
-    let mut lo = Vector3::repeat(f64::INFINITY);
-    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-    let mut any = false;
-    for m in meshes {
-        if let Some((a, b)) = m.aabb_m() {
-            any = true;
-            for k in 0..3 {
-                lo[k] = lo[k].min(f64::from(a[k]));
-                hi[k] = hi[k].max(f64::from(b[k]));
-            }
-        }
-    }
-    any.then_some((lo, hi))
+    let (lo, hi) = Mesh::union_aabb_m(meshes)?;
+    Some((Vector3::from(lo), Vector3::from(hi)))
 }
 
 impl CropRenderer {

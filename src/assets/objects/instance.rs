@@ -51,17 +51,7 @@ impl ObjectInstance {
 
     /// Axis-aligned bounds `(min, max)` of the visual meshes in the object frame.
     pub fn aabb_m(&self) -> ([f64; 3], [f64; 3]) {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for m in &self.visual {
-            if let Some((a, b)) = m.aabb_m() {
-                for k in 0..3 {
-                    lo[k] = lo[k].min(f64::from(a[k]));
-                    hi[k] = hi[k].max(f64::from(b[k]));
-                }
-            }
-        }
-        (lo, hi)
+        Mesh::union_aabb_m(&self.visual).unwrap_or(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]))
     }
 }
 
