@@ -658,6 +658,24 @@ fn colour_jitter_turns_hue_scales_saturation_and_keeps_greys() {
     assert!(out.iter().all(|x| (-1.0..=1.0).contains(x)), "{out:?}");
 }
 
+/// The shipped training configs (the bundled model's and the experiments') still load and
+/// validate as the config's fields change.
+#[test]
+fn shipped_training_configs_load_and_validate() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models");
+    let mut paths = vec![root.join("default/train.json")];
+    for entry in std::fs::read_dir(root.join("experiments")).unwrap() {
+        paths.push(entry.unwrap().path());
+    }
+    assert!(paths.len() >= 8, "{paths:?}");
+    for p in &paths {
+        let config = TrainConfig::load_file(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        config
+            .validate()
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    }
+}
+
 #[test]
 fn train_config_file_defaults_and_unknown_fields() {
     let dir = tmp_dir("config");
