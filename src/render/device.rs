@@ -1,6 +1,7 @@
 //! Adapter selection and device creation.
 
 use super::error::RenderError;
+use super::renderer::ATTACHMENTS;
 
 /// How to choose the graphics adapter.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -79,16 +80,6 @@ fn sorted_adapters() -> Vec<wgpu::Adapter> {
     adapters
 }
 
-/// The attachment formats the renderer draws into, and whether each is multisampled when
-/// the renderer is (see `renderer.rs`).
-const ATTACHMENTS: [(wgpu::TextureFormat, bool); 5] = [
-    (wgpu::TextureFormat::Rgba8UnormSrgb, true),
-    (wgpu::TextureFormat::R32Float, true),
-    (wgpu::TextureFormat::Depth32Float, true),
-    (wgpu::TextureFormat::R32Uint, false),
-    (wgpu::TextureFormat::R32Float, false),
-];
-
 /// Why `adapter` cannot run the renderer at `samples` samples a pixel (a format it cannot
 /// render to, such as `R32Float` on OpenGL ES), or `None` when it can.
 fn unusable(adapter: &wgpu::Adapter, samples: u32) -> Option<String> {
@@ -125,18 +116,24 @@ pub(crate) fn open(choice: &AdapterChoice, samples: u32) -> Result<Gpu, RenderEr
         AdapterChoice::Best => None,
         AdapterChoice::NameContains(s) => Some(s.clone()),
     };
-    let adapters = sorted_adapters();
-    let found: Vec<String> = adapters
-        .iter()
+    let checked: Vec<(wgpu::Adapter, Option<String>)> = sorted_adapters()
+        .into_iter()
         .map(|a| {
+            let why = unusable(&a, samples);
+            (a, why)
+        })
+        .collect();
+    let found: Vec<String> = checked
+        .iter()
+        .map(|(a, why)| {
             let summary = adapter_summary(&a.get_info());
-            match unusable(a, samples) {
+            match why {
                 Some(why) => format!("{summary}, unusable: {why}"),
                 None => summary,
             }
         })
         .collect();
-    let adapter = adapters.into_iter().find(|a| {
+    let adapter = checked.into_iter().find_map(|(a, why)| {
         let named = match &wanted {
             None => true,
             Some(w) => a
@@ -145,7 +142,7 @@ pub(crate) fn open(choice: &AdapterChoice, samples: u32) -> Result<Gpu, RenderEr
                 .to_lowercase()
                 .contains(&w.trim().to_lowercase()),
         };
-        named && unusable(a, samples).is_none()
+        (named && why.is_none()).then_some(a)
     });
     let Some(adapter) = adapter else {
         return Err(RenderError::NoAdapter { wanted, found });

@@ -23,6 +23,15 @@ const ID_MS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 const LINEAR_DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Every attachment format the passes draw into, and whether it is multisampled when the
+/// renderer is (adapter choice skips adapters that cannot render one of them).
+pub(super) const ATTACHMENTS: [(wgpu::TextureFormat, bool); 5] = [
+    (COLOUR_FORMAT, true),
+    (ID_MS_FORMAT, true),
+    (DEPTH_FORMAT, true),
+    (ID_FORMAT, false),
+    (LINEAR_DEPTH_FORMAT, false),
+];
 
 /// Handle of a mesh uploaded to one [`Renderer`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
