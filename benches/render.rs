@@ -7,6 +7,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use handme::render::perf::PerfScene;
 use handme::render::{CropConfig, RenderConfig};
 
+// The allocator of the `handme` binary (see src/main.rs), so the bench times what it runs.
+#[global_allocator]
+static GLOBAL: tikv_jemallocator::Jemalloc = tikv_jemallocator::Jemalloc;
+
 fn bench(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/reference.toml");
     let mut p = match PerfScene::load(&path, RenderConfig::default()) {
