@@ -2,7 +2,7 @@
 # Speed of handme against the PyBullet and MuJoCo peers in ONE run on this machine, interleaved
 # (peer, handme, peer, handme...) because shared machines are noisy. Prints one JSON line per
 # measurement; compare the best of each. Needs `pip install pybullet mujoco` and ../shared/peers.
-# Usage: tools/perf-vs-peers.sh [ROUNDS]
+# Usage: [HANDME_BIN=...] [HANDME_BASE_BIN=...] tools/perf-vs-peers.sh [ROUNDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rounds="${1:-2}"
@@ -14,10 +14,18 @@ bin="${HANDME_BIN:-${CARGO_TARGET_DIR:-target}/release/handme}"
 for i in $(seq "$rounds"); do
   echo "{\"round\": $i, \"who\": \"pybullet\", \"result\": $(python "$peers/pybullet_scene.py" --frames 5)}"
   echo "{\"round\": $i, \"who\": \"pybullet-egl\", \"result\": $(python "$peers/pybullet_scene.py" --frames 5 --egl | grep "^{\"peer")}"
+  # The same peer with glibc's malloc told to keep freed memory (what jemalloc does for handme,
+  # see src/main.rs), so the allocator is not what the ratio measures.
+  echo "{\"round\": $i, \"who\": \"pybullet-egl-kept-malloc\", \"result\": $(MALLOC_MMAP_THRESHOLD_=67108864 MALLOC_TRIM_THRESHOLD_=268435456 python "$peers/pybullet_scene.py" --frames 5 --egl | grep "^{\"peer")}"
   echo "{\"round\": $i, \"who\": \"mujoco\", \"result\": $(MUJOCO_GL=egl python "$peers/mujoco_scene.py")}"
   echo "{\"round\": $i, \"who\": \"handme\", \"result\": $("$bin" perf --json --episodes 0)}"
   # Like for like: PyBullet renders without MSAA, and the peers draw the real YCB meshes.
   echo "{\"round\": $i, \"who\": \"handme-msaa1\", \"result\": $("$bin" perf --json --episodes 0 --msaa 1)}"
+  # An earlier build side by side (e.g. the commit before a speed change), when given.
+  if [ -n "${HANDME_BASE_BIN:-}" ]; then
+    echo "{\"round\": $i, \"who\": \"base\", \"result\": $("$HANDME_BASE_BIN" perf --json --episodes 0)}"
+    echo "{\"round\": $i, \"who\": \"base-msaa1\", \"result\": $("$HANDME_BASE_BIN" perf --json --episodes 0 --msaa 1)}"
+  fi
   if [ -d "$peers/../assets/ycb" ]; then
     echo "{\"round\": $i, \"who\": \"handme-scans\", \"result\": $("$bin" perf --json --episodes 0 --assets "$peers/../assets" 2>/dev/null)}"
   fi
