@@ -1,5 +1,7 @@
 //! Adapter selection and device creation.
 
+use std::sync::{Arc, Mutex, PoisonError};
+
 use super::error::RenderError;
 use super::renderer::ATTACHMENTS;
 
@@ -103,6 +105,29 @@ pub(crate) struct Gpu {
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
+    /// What the device reported outside an error scope (wgpu's default handler panics
+    /// instead), taken by [`Gpu::check`].
+    errors: Arc<Mutex<Vec<String>>>,
+}
+
+/// Device errors kept between two checks (later ones are counted, not kept).
+const MAX_KEPT_ERRORS: usize = 4;
+
+impl Gpu {
+    /// The errors the device reported since the last check (validation, out of memory), as
+    /// one [`RenderError::Device`] naming what was being done.
+    pub fn check(&self, during: &str) -> Result<(), RenderError> {
+        let mut errors = self.errors.lock().unwrap_or_else(PoisonError::into_inner);
+        if errors.is_empty() {
+            return Ok(());
+        }
+        let message = errors.join("; ");
+        errors.clear();
+        Err(RenderError::Device {
+            during: during.to_string(),
+            message,
+        })
+    }
 }
 
 /// Opens the best adapter `choice` allows that can render `samples` samples a pixel into
@@ -159,9 +184,20 @@ pub(crate) fn open(choice: &AdapterChoice, samples: u32) -> Result<Gpu, RenderEr
         adapter: info.name.clone(),
         message: e.to_string(),
     })?;
+    let errors = Arc::new(Mutex::new(Vec::new()));
+    let sink = Arc::clone(&errors);
+    device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+        let mut kept = sink.lock().unwrap_or_else(PoisonError::into_inner);
+        match kept.len() {
+            n if n < MAX_KEPT_ERRORS => kept.push(e.to_string()),
+            MAX_KEPT_ERRORS => kept.push("and more".to_string()),
+            _ => {}
+        }
+    }));
     Ok(Gpu {
         device,
         queue,
         info,
+        errors,
     })
 }

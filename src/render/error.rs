@@ -55,6 +55,14 @@ pub enum RenderError {
         /// What was expected.
         expected: String,
     },
+    /// The graphics device reported an error (a validation error, out of memory).
+    #[error("the graphics device reported an error while {during}: {message}")]
+    Device {
+        /// What handme was doing.
+        during: String,
+        /// wgpu's messages.
+        message: String,
+    },
     /// The device did not finish within the poll timeout, or mapping failed.
     #[error("GPU readback failed: {message}")]
     Readback {

@@ -703,6 +703,7 @@ impl Renderer {
             256 * uniform_stride,
             std::mem::size_of::<DrawUniform>() as u64,
         );
+        gpu.check("building the render pipelines")?;
         Ok(Self {
             gpu,
             config,
@@ -901,6 +902,10 @@ impl Renderer {
             base_colour: mesh.material.base_color_linear,
             aabb_m,
         });
+        if let Err(e) = self.gpu.check(&format!("uploading mesh {name:?}")) {
+            self.meshes.pop();
+            return Err(e);
+        }
         Ok(MeshId(self.meshes.len() as u32 - 1))
     }
 
@@ -1120,6 +1125,8 @@ impl Renderer {
             id_rb: rb("id readback"),
             depth_rb: rb("depth readback"),
         };
+        self.gpu
+            .check(&format!("creating the {width}x{height} render targets"))?;
         self.targets.insert((width, height), t);
         Ok(())
     }
@@ -1509,6 +1516,8 @@ impl Renderer {
         buffers: &[(&wgpu::Buffer, u64)],
     ) -> Result<(), RenderError> {
         let index = self.gpu.queue.submit([encoder.finish()]);
+        // Encoding and submission errors are reported by now; nothing is mapped yet.
+        self.gpu.check("rendering")?;
         let (tx, rx) = mpsc::channel();
         for (k, &(b, len)) in buffers.iter().enumerate() {
             let tx = tx.clone();
@@ -1812,5 +1821,55 @@ impl Renderer {
         let unoccluded = self.unoccluded_pixel_counts(scene, camera)?;
         let crops = super::crops_from_frame(&frame, &unoccluded, config)?;
         Ok((frame, crops))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Needs an adapter (lavapipe in CI); skips without one.
+    #[test]
+    fn a_device_error_is_an_error_and_the_renderer_goes_on() {
+        let mut r = match Renderer::new(RenderConfig::default()) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("skipping: {e}");
+                return;
+            }
+        };
+        let buffer = r.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("test"),
+            size: 16,
+            usage: wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        // An offset that is not a multiple of 4 is a validation error (a panic by default).
+        r.gpu.queue.write_buffer(&buffer, 3, &[0u8; 4]);
+        let err = r.gpu.check("writing a test buffer").unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, RenderError::Device { .. }), "{text}");
+        assert!(text.contains("while writing a test buffer"), "{text}");
+        assert!(r.gpu.check("nothing").is_ok(), "a check takes the errors");
+        let cube = r
+            .upload_mesh(&crate::render::box_mesh([0.1; 3], [0.8, 0.2, 0.2, 1.0]))
+            .unwrap();
+        let scene = RenderScene {
+            items: vec![DrawItem::new(
+                cube,
+                nalgebra::Isometry3::identity(),
+                FIRST_OBJECT_ID,
+            )],
+            lighting: Lighting::default(),
+        };
+        let camera = Camera::look_at(
+            crate::render::Intrinsics::from_vertical_fov(1.0, 64, 48),
+            Point3::new(0.5, 0.0, 0.3),
+            Point3::origin(),
+            Vector3::z(),
+        )
+        .unwrap();
+        let frame = r.render(&scene, &camera).unwrap();
+        assert!(frame.ids.contains(&FIRST_OBJECT_ID));
     }
 }
