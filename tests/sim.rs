@@ -8,7 +8,9 @@ use handme::sim::{
     ArticulationSpec, BodyRef, ColliderSpec, JointKind, JointSpec, LinkSpec, ObjectSpec, ShapeSpec,
     SimError, TableSpec, Velocity, World, WorldConfig,
 };
-use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+
+use crate::common::{self, steps};
 
 const HOME: [f64; 7] = [0.0, 0.35, 0.0, -1.4, 0.0, 1.2, 0.0];
 /// Pad centre below the flange along flange z (m): pads span 0.08..0.13.
@@ -208,37 +210,9 @@ fn fk(spec: &ArticulationSpec, q: &[f64], target: usize) -> Isometry3<f64> {
     poses[target]
 }
 
-fn pose_error(target: &Isometry3<f64>, cur: &Isometry3<f64>) -> Vector6<f64> {
-    let dp = target.translation.vector - cur.translation.vector;
-    let dr = (target.rotation * cur.rotation.inverse()).scaled_axis();
-    Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
-}
-
 /// Damped least squares IK of the flange (link 8) from `q0`.
 fn ik(spec: &ArticulationSpec, target: &Isometry3<f64>, q0: &[f64]) -> Vec<f64> {
-    let mut q = q0.to_vec();
-    for _ in 0..300 {
-        let cur = fk(spec, &q, 8);
-        let e = pose_error(target, &cur);
-        if e.norm() < 1e-7 {
-            break;
-        }
-        let mut jac = nalgebra::Matrix6xX::<f64>::zeros(q.len());
-        for i in 0..q.len() {
-            let mut qp = q.clone();
-            qp[i] += 1e-6;
-            let d = pose_error(&fk(spec, &qp, 8), &cur);
-            jac.set_column(i, &(d / 1e-6));
-        }
-        let jjt = &jac * jac.transpose() + nalgebra::Matrix6::identity() * 1e-4;
-        let dq = jac.transpose() * jjt.try_inverse().expect("damped JJt is invertible") * e;
-        for i in 0..q.len() {
-            q[i] += dq[i];
-        }
-    }
-    let err = pose_error(target, &fk(spec, &q, 8)).norm();
-    assert!(err < 1e-5, "IK did not converge: error {err}");
-    q
+    common::dls_ik(|q| fk(spec, q, 8), target, q0, 1e-5)
 }
 
 fn table() -> TableSpec {
@@ -305,10 +279,6 @@ fn world_at(q: &[f64]) -> World {
         q,
     )
     .expect("world builds")
-}
-
-fn steps(world: &World, s: f64) -> usize {
-    (s / world.config().dt_s).round() as usize
 }
 
 fn lowest_z(world: &World, i: usize) -> f64 {
@@ -457,26 +427,7 @@ fn grasp_and_lift(spec: &ObjectSpec, height: f64) -> (f64, f64, bool) {
     let squeeze = steps(&w, 0.4);
     w.step_n(squeeze).unwrap();
     // Raise along a smooth joint path over 1 s.
-    let n = steps(&w, 1.0);
-    let dt = w.config().dt_s;
-    for k in 1..=n {
-        let s = k as f64 / n as f64;
-        let blend = (1.0 - (PI * s).cos()) / 2.0;
-        let rate = PI * (PI * s).sin() / 2.0 / (n as f64 * dt);
-        let q: Vec<f64> = q_grasp
-            .iter()
-            .zip(&q_lift)
-            .map(|(a, b)| a + (b - a) * blend)
-            .collect();
-        let qd: Vec<f64> = q_grasp
-            .iter()
-            .zip(&q_lift)
-            .map(|(a, b)| (b - a) * rate)
-            .collect();
-        w.set_joint_targets(&q, Some(&qd)).unwrap();
-        w.step().unwrap();
-    }
-    w.set_joint_targets(&q_lift, None).unwrap();
+    common::move_smoothly(&mut w, &q_grasp, &q_lift, 1.0);
     let rel = |w: &World| {
         (w.flange_pose().inverse() * w.object_pose(i).unwrap())
             .translation

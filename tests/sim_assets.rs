@@ -7,9 +7,9 @@ use std::path::Path;
 use handme::assets::{self, Chain, ObjectLibrary, PackagePath, RobotModel};
 use handme::scene::load_scene;
 use handme::sim::{ArticulationSpec, BodyRef, ObjectSpec, TableSpec, World, WorldConfig};
-use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use crate::common;
+use crate::common::{self, steps};
 
 const HOME: [f64; 7] = [0.0, 0.4, 0.0, -1.4, 0.0, 1.2, 0.0];
 /// Pad centres below the flange along flange z (m): the fingers' joint frames are 0.08 m out,
@@ -41,10 +41,6 @@ fn table() -> TableSpec {
 /// The robot on a pedestal at table height, like the reference scene.
 fn base() -> Isometry3<f64> {
     Isometry3::translation(0.0, 0.0, 0.6)
-}
-
-fn steps(world: &World, s: f64) -> usize {
-    (s / world.config().dt_s).round() as usize
 }
 
 #[test]
@@ -108,37 +104,14 @@ fn real_arm_reaches_and_holds_a_configuration() {
     assert!(worst < 1e-3, "holding error up to {worst} rad");
 }
 
-fn pose_error(target: &Isometry3<f64>, cur: &Isometry3<f64>) -> Vector6<f64> {
-    let dp = target.translation.vector - cur.translation.vector;
-    let dr = (target.rotation * cur.rotation.inverse()).scaled_axis();
-    Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
-}
-
 /// Damped least squares IK of the chain's tip in its base frame, from `q0`.
 fn ik(chain: &Chain, base_from_target: &Isometry3<f64>, q0: &[f64]) -> Vec<f64> {
-    let mut q = q0.to_vec();
-    for _ in 0..300 {
-        let cur = chain.base_from_tip(&q).unwrap();
-        let e = pose_error(base_from_target, &cur);
-        if e.norm() < 1e-8 {
-            break;
-        }
-        let mut jac = nalgebra::Matrix6xX::<f64>::zeros(q.len());
-        for i in 0..q.len() {
-            let mut qp = q.clone();
-            qp[i] += 1e-6;
-            let d = pose_error(&chain.base_from_tip(&qp).unwrap(), &cur);
-            jac.set_column(i, &(d / 1e-6));
-        }
-        let jjt = &jac * jac.transpose() + nalgebra::Matrix6::identity() * 1e-4;
-        let dq = jac.transpose() * jjt.try_inverse().expect("damped JJt is invertible") * e;
-        for i in 0..q.len() {
-            q[i] += dq[i];
-        }
-    }
-    let err = pose_error(base_from_target, &chain.base_from_tip(&q).unwrap()).norm();
-    assert!(err < 1e-6, "IK did not converge: error {err}");
-    q
+    common::dls_ik(
+        |q| chain.base_from_tip(q).unwrap(),
+        base_from_target,
+        q0,
+        1e-6,
+    )
 }
 
 fn cylinder_object(r: f64, h: f64, mass: f64, friction: f64) -> ObjectSpec {
@@ -228,26 +201,8 @@ fn grasp_and_lift(spec: &ObjectSpec, height: f64, substeps: usize) -> (f64, f64,
     w.close(20.0).unwrap();
     w.step_n(steps(&w, 0.5)).unwrap();
     let squeezed_z = w.object_pose(i).unwrap().translation.z - z0;
-    let n = steps(&w, 1.0);
-    let dt = w.config().dt_s;
-    for k in 1..=n {
-        let s = k as f64 / n as f64;
-        let blend = (1.0 - (PI * s).cos()) / 2.0;
-        let rate = PI * (PI * s).sin() / 2.0 / (n as f64 * dt);
-        let q: Vec<f64> = q_grasp
-            .iter()
-            .zip(&q_lift)
-            .map(|(a, b)| a + (b - a) * blend)
-            .collect();
-        let qd: Vec<f64> = q_grasp
-            .iter()
-            .zip(&q_lift)
-            .map(|(a, b)| (b - a) * rate)
-            .collect();
-        w.set_joint_targets(&q, Some(&qd)).unwrap();
-        w.step().unwrap();
-    }
-    w.set_joint_targets(&q_lift, None).unwrap();
+    // Raise along a smooth joint path over 1 s.
+    common::move_smoothly(&mut w, &q_grasp, &q_lift, 1.0);
     let rel = |w: &World| {
         (w.flange_pose().inverse() * w.object_pose(i).unwrap())
             .translation
