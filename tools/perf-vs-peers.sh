@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Speed of handme against the PyBullet and MuJoCo peers in ONE run on this machine, interleaved
 # (peer, handme, peer, handme...) because shared machines are noisy. Prints one JSON line per
-# measurement; compare the best of each. Needs `pip install pybullet mujoco` and ../shared/peers.
+# measurement; compare the best of each (tools/perf-summary.py FILE prints the table).
+# Needs `pip install pybullet mujoco` and ../shared/peers.
 # Usage: [HANDME_BIN=...] [HANDME_BASE_BIN=...] tools/perf-vs-peers.sh [ROUNDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
