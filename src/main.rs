@@ -7,8 +7,8 @@ mod cli;
 // jemalloc serves every allocation of the process, the graphics driver's included (its
 // unprefixed `malloc` replaces glibc's). On a CPU adapter Mesa's lavapipe allocates and frees
 // megabytes of scene bins and staging memory each frame; glibc hands those back to the kernel
-// and the next frame faults them in again (about a third of a 1-sample frame here). jemalloc
-// keeps freed pages for reuse. See docs/perf.md.
+// and the next frame faults them in again. jemalloc keeps freed pages for reuse: 26-52% more
+// 1-sample frames per second on llvmpipe (docs/perf.md).
 #[global_allocator]
 static GLOBAL: tikv_jemallocator::Jemalloc = tikv_jemallocator::Jemalloc;
 

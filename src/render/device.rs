@@ -110,7 +110,7 @@ pub(crate) struct Gpu {
     errors: Arc<Mutex<Vec<String>>>,
 }
 
-/// Device errors kept between two checks (later ones are counted, not kept).
+/// Device errors kept between two checks (any later ones become one "and more").
 const MAX_KEPT_ERRORS: usize = 4;
 
 impl Gpu {
