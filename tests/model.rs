@@ -662,7 +662,7 @@ fn colour_jitter_turns_hue_scales_saturation_and_keeps_greys() {
 /// validate as the config's fields change.
 #[test]
 fn shipped_training_configs_load_and_validate() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models");
+    let root = crate::common::root().join("models");
     let mut paths = vec![root.join("default/train.json")];
     for entry in std::fs::read_dir(root.join("experiments")).unwrap() {
         paths.push(entry.unwrap().path());
@@ -826,7 +826,7 @@ fn cached_crops_fetch_once_per_key() {
 // Rendered crops, the bundled model and the model commands.
 
 fn bundled_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/default")
+    crate::common::root().join("models/default")
 }
 
 /// Rendered crops of the bundled library, as the bundled model's training config renders them.
