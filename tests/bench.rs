@@ -531,8 +531,18 @@ fn bench_with_assets_uses_the_real_scans() {
             manifest.scans
         );
     }
+    // The scans were drawn at the default level of detail, which is recorded too.
+    assert_eq!(manifest.lod_error_m, 0.0002, "{manifest:?}");
     let records = untimed(&out.join(bench::RESULTS_FILE));
     assert_eq!(records.len(), 2);
+    let exact: Vec<&str> = args
+        .iter()
+        .copied()
+        .chain(["--resume", "--lod-error-mm", "0"])
+        .collect();
+    let (code, _, stderr) = handme(&exact);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("lod_error_m"), "{stderr}");
     // Without the assets the objects are the proxies: not the same run.
     let no_assets: Vec<&str> = args
         .iter()

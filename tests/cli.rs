@@ -218,4 +218,32 @@ fn perf_reports_each_stage_with_its_sample_count_and_scans() {
         scans.iter().any(|c| c == "tomato_soup_can") && scans.len() >= 20,
         "{scans:?}"
     );
+    // The scans (16,384 triangles each) are drawn at their level of detail, which
+    // `--lod-error-mm 0` turns off.
+    let tris = |j: &serde_json::Value, k: &str| j[k].as_u64().unwrap_or(0);
+    assert_eq!(json["render_lod_error_m"].as_f64(), Some(0.0002f32 as f64));
+    let source = tris(&json, "render_source_triangles");
+    assert!(source > 5 * 16_384, "{json}");
+    assert!(tris(&json, "render_triangles") < source / 2, "{json}");
+    assert!(tris(&json, "render_shadow_triangles") < tris(&json, "render_triangles"));
+    args.extend(["--lod-error-mm", "0"]);
+    let (code, exact, stderr) = handme(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(tris(&exact, "render_triangles"), source, "{exact}");
+    assert_eq!(tris(&exact, "render_shadow_triangles"), source, "{exact}");
+}
+
+#[test]
+fn a_bad_level_of_detail_is_a_user_error() {
+    for bad in ["-1", "NaN", "11"] {
+        let arg = format!("--lod-error-mm={bad}");
+        let (code, _, stderr) = handme(&["perf", &arg, "--episodes", "0"]);
+        assert_eq!(code, 1, "{bad}: {stderr}");
+        assert!(
+            stderr.contains(&format!("--lod-error-mm {}", bad.to_lowercase()))
+                || stderr.contains(&format!("--lod-error-mm {bad}")),
+            "{stderr}"
+        );
+        assert!(stderr.contains("from 0"), "{stderr}");
+    }
 }

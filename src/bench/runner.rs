@@ -108,6 +108,8 @@ pub struct BenchConfig {
     pub keep_frames: bool,
     /// Adapter choice for the renderers.
     pub adapter: AdapterChoice,
+    /// Level of detail of the drawn meshes ([`RenderConfig::with_lod_error_m`]), metres.
+    pub lod_error_m: f32,
 }
 
 /// The default suite: every scene in the crate's `scenes/` folder, by name.
@@ -143,6 +145,7 @@ impl BenchConfig {
             crop_margin_fraction: 0.08,
             keep_frames: false,
             adapter: AdapterChoice::FromEnv,
+            lod_error_m: RenderConfig::default().lod_error_m,
         })
     }
 }
@@ -199,6 +202,10 @@ pub struct Manifest {
     /// only.
     #[serde(default)]
     pub scans: Vec<String>,
+    /// Level of detail of the drawn meshes in metres (0, what runs before it was recorded
+    /// drew: every mesh as loaded).
+    #[serde(default)]
+    pub lod_error_m: f32,
 }
 
 impl Manifest {
@@ -303,6 +310,7 @@ pub fn load_suite(cfg: &BenchConfig, lib: &ObjectLibrary) -> Result<Suite, Bench
         total_episodes: episodes.len(),
         shard: cfg.shard,
         scans: lib.scan_classes(),
+        lod_error_m: cfg.lod_error_m,
     };
     Ok(Suite {
         scenes,
@@ -585,7 +593,8 @@ pub fn run(
                                 let mut rc = RenderConfig {
                                     adapter: cfg.adapter.clone(),
                                     ..RenderConfig::default()
-                                };
+                                }
+                                .with_lod_error_m(cfg.lod_error_m);
                                 if let Some(c) = cam {
                                     rc.near_m = c.near_m;
                                     rc.far_m = c.far_m;

@@ -46,6 +46,8 @@ pub struct BenchArgs {
     pub keep_frames: bool,
     /// Adapter name substring.
     pub adapter: Option<String>,
+    /// Level of detail of the drawn meshes, metres.
+    pub lod_error_m: f32,
 }
 
 /// Bad options, scenes and folders are the user's errors; the rest are handme's.
@@ -98,6 +100,7 @@ fn pct(x: f64) -> String {
 /// Runs `bench`.
 pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
     let mut cfg = BenchConfig::defaults(args.out.clone()).map_err(CliError::internal)?;
+    cfg.lod_error_m = args.lod_error_m;
     if !args.scenes.is_empty() {
         cfg.scenes = args.scenes.clone();
     }

@@ -70,6 +70,10 @@ struct Cli {
     /// Folder with real assets (`iiwa14/`, `ycb/`), like `../shared/assets`.
     #[arg(long, global = true, env = "HANDME_ASSETS", value_name = "DIR")]
     assets: Option<PathBuf>,
+    /// Level of detail of drawn meshes: the most a simplified mesh may deviate from its
+    /// surface, in millimetres (0: every mesh as loaded); shadow casters get four times this.
+    #[arg(long, global = true, value_name = "MM", default_value_t = 0.2)]
+    lod_error_mm: f64,
     #[command(subcommand)]
     command: Command,
 }
@@ -298,7 +302,18 @@ pub fn main() -> ExitCode {
     output::finish(result, json)
 }
 
+/// `--lod-error-mm` in metres, checked.
+fn lod_error_m(mm: f64) -> Result<f32, CliError> {
+    if !(0.0..=10.0).contains(&mm) {
+        return Err(CliError::user(anyhow::anyhow!(
+            "--lod-error-mm {mm}: expected millimetres from 0 (meshes as loaded) to 10"
+        )));
+    }
+    Ok((mm * 1e-3) as f32)
+}
+
 fn run(cli: Cli) -> Result<Outcome, CliError> {
+    let lod_error_m = lod_error_m(cli.lod_error_mm)?;
     match cli.command {
         Command::Objects { check } => objects::run(check, cli.assets.as_deref()),
         Command::Validate { paths } => validate::run(&paths),
@@ -316,6 +331,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             repeats,
             episodes,
             msaa_samples: msaa,
+            lod_error_m,
             assets: cli.assets.clone(),
         }),
         Command::Robot { urdf, scene } => robot::run(urdf, scene),
@@ -345,6 +361,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             crop_size,
             crop_mode,
             adapter,
+            lod_error_m,
             assets: cli.assets.clone(),
         }),
         Command::Gallery {
@@ -352,7 +369,14 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             tile_px,
             columns,
             adapter,
-        } => render::gallery(&out, cli.assets.as_deref(), tile_px, columns, &adapter),
+        } => render::gallery(
+            &out,
+            cli.assets.as_deref(),
+            tile_px,
+            columns,
+            &adapter,
+            lod_error_m,
+        ),
         Command::Train { config, out, cache } => model::train_cmd(config, out, cache),
         Command::Eval {
             model: dir,
@@ -404,6 +428,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             crop_mode,
             keep_frames,
             adapter,
+            lod_error_m,
             assets: cli.assets.clone(),
         }),
         Command::Merge { dirs, out } => bench::merge(&dirs, &out),

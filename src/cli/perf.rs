@@ -31,6 +31,8 @@ pub struct PerfArgs {
     pub episodes: usize,
     /// Colour samples per pixel of the timed frames.
     pub msaa_samples: u32,
+    /// Level of detail of the drawn meshes, metres.
+    pub lod_error_m: f32,
     /// Real assets: scans replace the proxies that have one (like the peers' YCB meshes).
     pub assets: Option<PathBuf>,
 }
@@ -59,7 +61,8 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
     let render_config = RenderConfig {
         msaa_samples: args.msaa_samples,
         ..RenderConfig::default()
-    };
+    }
+    .with_lod_error_m(args.lod_error_m);
     let mut perf_scene = render::perf::PerfScene::load_with_library(&path, render_config, &lib)
         .map_err(CliError::internal)?;
     let render = perf_scene
@@ -74,6 +77,7 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
         "substeps": scene.sim.substeps,
         "threads": 1,
         "render_msaa_samples": args.msaa_samples,
+        "render_lod_error_m": args.lod_error_m,
         "scans": lib.scan_classes(),
     });
     if let (Some(obj), serde_json::Value::Object(r)) = (json.as_object_mut(), render.to_json()) {
@@ -90,6 +94,7 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
         cfg.scenes = vec![path.clone()];
         cfg.episodes_per_scene = Some(episodes);
         cfg.jobs = 1;
+        cfg.lod_error_m = args.lod_error_m;
         let run = bench::run(&cfg, &lib, &|_, _, _| {});
         let _ = std::fs::remove_dir_all(&out);
         let run = run.map_err(CliError::internal)?;

@@ -42,6 +42,8 @@ pub struct RenderArgs {
     pub crop_mode: CropModeArg,
     /// Adapter name substring.
     pub adapter: Option<String>,
+    /// Level of detail of the drawn meshes, metres.
+    pub lod_error_m: f32,
 }
 
 fn adapter_choice(adapter: &Option<String>) -> AdapterChoice {
@@ -120,12 +122,15 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
         )));
     }
     let lib = super::library_with_scans(args.assets.as_deref(), Some(&scene))?;
-    let mut renderer = Renderer::new(RenderConfig {
-        adapter: adapter_choice(&args.adapter),
-        near_m: cam.near_m,
-        far_m: cam.far_m,
-        ..RenderConfig::default()
-    })
+    let mut renderer = Renderer::new(
+        RenderConfig {
+            adapter: adapter_choice(&args.adapter),
+            near_m: cam.near_m,
+            far_m: cam.far_m,
+            ..RenderConfig::default()
+        }
+        .with_lod_error_m(args.lod_error_m),
+    )
     .map_err(render_error)?;
     eprintln!(
         "rendering on {}",
@@ -280,14 +285,18 @@ pub fn gallery(
     tile_px: u32,
     columns: u32,
     adapter: &Option<String>,
+    lod_error_m: f32,
 ) -> Result<Outcome, CliError> {
     let t0 = Instant::now();
     let lib = library()?;
     let entries = render::gallery_entries(&lib, assets).map_err(render_error)?;
-    let mut renderer = Renderer::new(RenderConfig {
-        adapter: adapter_choice(adapter),
-        ..RenderConfig::default()
-    })
+    let mut renderer = Renderer::new(
+        RenderConfig {
+            adapter: adapter_choice(adapter),
+            ..RenderConfig::default()
+        }
+        .with_lod_error_m(lod_error_m),
+    )
     .map_err(render_error)?;
     let sheet =
         render::contact_sheet(&mut renderer, &entries, tile_px, columns).map_err(|e| match e {

@@ -29,7 +29,8 @@ use crate::render::{
 /// cache key: bump it when rendered crops would change, so that old caches are not read.
 /// 2: shadows with one bilinear comparison tap instead of 3x3 PCF.
 /// 3: the shadow lookup offsets along the vertex normal (projected in the vertex shader).
-pub const RENDER_CROPS_VERSION: u32 = 3;
+/// 4: meshes drawn at their level of detail (`RenderConfig::lod_error_m`, 0.2 mm).
+pub const RENDER_CROPS_VERSION: u32 = 4;
 
 /// Meshes uploaded before the renderer is rebuilt (the renderer keeps every upload).
 const MESHES_PER_RENDERER: usize = 1500;

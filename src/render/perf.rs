@@ -63,8 +63,12 @@ pub struct RenderPerf {
     pub height: u32,
     /// Draw items per frame.
     pub items: usize,
-    /// Triangles per frame (before culling).
+    /// Triangles the camera pass draws per frame (at the level of detail, before culling).
     pub triangles: u64,
+    /// Triangles of the same meshes as uploaded.
+    pub source_triangles: u64,
+    /// Triangles the shadow pass draws per frame.
+    pub shadow_triangles: u64,
     /// The adapter ([`adapter_summary`]).
     pub adapter: String,
     /// Where the time of the last frame went.
@@ -82,6 +86,8 @@ impl RenderPerf {
             "crops_per_s": self.crops_per_s,
             "render_items": self.items,
             "render_triangles": self.triangles,
+            "render_source_triangles": self.source_triangles,
+            "render_shadow_triangles": self.shadow_triangles,
             "render_adapter": self.adapter,
             "render_last_frame_s": {
                 "encode": self.last_frame.encode_s,
@@ -144,13 +150,23 @@ impl PerfScene {
         })
     }
 
-    /// Triangles drawn per frame (before culling).
+    /// Triangles the camera pass draws per frame (before culling).
     pub fn triangles(&self) -> u64 {
         self.scene
             .items
             .iter()
             .map(|it| self.renderer.mesh_triangles(it.mesh).unwrap_or(0))
             .sum()
+    }
+
+    /// Triangles per frame as uploaded and as the shadow pass draws them (the floor, which
+    /// casts no shadow, counted in both).
+    pub fn source_and_shadow_triangles(&self) -> (u64, u64) {
+        self.scene
+            .items
+            .iter()
+            .filter_map(|it| self.renderer.mesh_source_and_shadow_triangles(it.mesh))
+            .fold((0, 0), |(a, b), (s, h)| (a + s, b + h))
     }
 
     /// Measures [`render_fps`] over `frames` frames and [`crops_per_s`] over `rounds`
@@ -172,6 +188,8 @@ impl PerfScene {
             height: self.camera.intrinsics.height_px,
             items: self.scene.items.len(),
             triangles: self.triangles(),
+            source_triangles: self.source_and_shadow_triangles().0,
+            shadow_triangles: self.source_and_shadow_triangles().1,
             adapter: adapter_summary(self.renderer.adapter_info()),
             last_frame: last,
         })

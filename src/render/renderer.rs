@@ -61,6 +61,27 @@ pub struct RenderConfig {
     /// Right for closed meshes wound counter-clockwise outward (the [`Mesh`] contract) and
     /// about twice as fast on CPU adapters; turn off for meshes with unreliable winding.
     pub cull_back_faces: bool,
+    /// Level of detail for the camera passes: each mesh is drawn simplified (edge collapses
+    /// by meshoptimizer, UV seams and borders kept) to at most this deviation from its
+    /// surface, in the mesh's own units (metres for scans and URDF meshes, which are drawn at
+    /// scale 1). 0 draws every mesh as uploaded. The default, 0.2 mm, is a tenth of a pixel
+    /// at the reference camera's table (about 2 mm a pixel there).
+    pub lod_error_m: f32,
+    /// The same for the shadow pass's casters; the default, 0.8 mm, is about a third of a
+    /// texel of the default 1024 px shadow map over the reference scene.
+    pub shadow_lod_error_m: f32,
+}
+
+impl RenderConfig {
+    /// The config with meshes drawn at the level of detail `error_m` (metres; 0: as
+    /// uploaded), their shadow casters at four times that.
+    pub fn with_lod_error_m(self, error_m: f32) -> Self {
+        Self {
+            lod_error_m: error_m,
+            shadow_lod_error_m: 4.0 * error_m,
+            ..self
+        }
+    }
 }
 
 impl Default for RenderConfig {
@@ -75,6 +96,8 @@ impl Default for RenderConfig {
             mipmaps: true,
             msaa_samples: 4,
             cull_back_faces: true,
+            lod_error_m: 0.0002,
+            shadow_lod_error_m: 0.0008,
         }
     }
 }
@@ -113,8 +136,11 @@ struct DrawUniform {
 
 struct GpuMesh {
     vertex: wgpu::Buffer,
+    /// The camera passes' indices, then the shadow pass's (see [`RenderConfig::lod_error_m`]).
     index: wgpu::Buffer,
     index_count: u32,
+    shadow_indices: std::ops::Range<u32>,
+    source_triangles: u32,
     material: wgpu::BindGroup,
     /// Whether `material` holds the mesh's own texture (else a white texel).
     textured: bool,
@@ -220,6 +246,27 @@ pub struct RenderTimings {
     pub gpu_and_map_s: f64,
     /// Unpadding and converting the readback into the [`Frame`].
     pub unpack_s: f64,
+}
+
+/// `indices` simplified to at most `error_m` from the surface (meshoptimizer's edge collapses,
+/// which keep UV seams and open borders), in vertex-cache order; as given when `error_m` is
+/// 0 or nothing would remain.
+fn level_of_detail(positions_m: &[[f32; 3]], indices: &[u32], error_m: f32) -> Vec<u32> {
+    if error_m <= 0.0 {
+        return indices.to_vec();
+    }
+    let simplified = meshopt::simplify_decoder(
+        indices,
+        positions_m,
+        0,
+        error_m,
+        meshopt::SimplifyOptions::ErrorAbsolute,
+        None,
+    );
+    if simplified.is_empty() {
+        return indices.to_vec();
+    }
+    meshopt::optimize_vertex_cache(&simplified, positions_m.len())
 }
 
 fn mat4(m: &Matrix4<f64>) -> [[f32; 4]; 4] {
@@ -778,11 +825,22 @@ impl Renderer {
         self.meshes.get(mesh.0 as usize).map(|m| m.aabb_m)
     }
 
-    /// Triangles of an uploaded mesh.
+    /// Triangles of an uploaded mesh as the camera passes draw it (after the level of detail,
+    /// [`RenderConfig::lod_error_m`]).
     pub fn mesh_triangles(&self, mesh: MeshId) -> Option<u64> {
         self.meshes
             .get(mesh.0 as usize)
             .map(|m| u64::from(m.index_count / 3))
+    }
+
+    /// Triangles of an uploaded mesh as uploaded, and as the shadow pass draws it.
+    pub fn mesh_source_and_shadow_triangles(&self, mesh: MeshId) -> Option<(u64, u64)> {
+        self.meshes.get(mesh.0 as usize).map(|m| {
+            (
+                u64::from(m.source_triangles),
+                u64::from(m.shadow_indices.len() as u32 / 3),
+            )
+        })
     }
 
     /// Meshes uploaded so far (the id the next upload gets).
@@ -872,9 +930,19 @@ impl Renderer {
             contents: bytemuck::cast_slice(&vertices),
             usage: wgpu::BufferUsages::VERTEX,
         });
+        let camera_indices =
+            level_of_detail(&mesh.positions_m, &mesh.indices, self.config.lod_error_m);
+        let shadow_indices = level_of_detail(
+            &mesh.positions_m,
+            &mesh.indices,
+            self.config.shadow_lod_error_m,
+        );
+        let index_count = camera_indices.len() as u32;
+        let shadow_range = index_count..index_count + shadow_indices.len() as u32;
+        let all_indices = [camera_indices, shadow_indices].concat();
         let index = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("indices"),
-            contents: bytemuck::cast_slice(&mesh.indices),
+            contents: bytemuck::cast_slice(&all_indices),
             usage: wgpu::BufferUsages::INDEX,
         });
         let view = texture_view.as_ref().unwrap_or(&self.white_view);
@@ -896,7 +964,9 @@ impl Renderer {
         self.meshes.push(GpuMesh {
             vertex,
             index,
-            index_count: mesh.indices.len() as u32,
+            index_count,
+            shadow_indices: shadow_range,
+            source_triangles: (mesh.indices.len() / 3) as u32,
             material,
             textured: texture_view.is_some(),
             base_colour: mesh.material.base_color_linear,
@@ -1295,6 +1365,7 @@ impl Renderer {
         pass: &mut wgpu::RenderPass<'_>,
         plan: &ViewPlan,
         with_material: bool,
+        shadow: bool,
         filter_id: Option<(u32, &[DrawItem])>,
         exclude: bool,
     ) {
@@ -1323,7 +1394,12 @@ impl Renderer {
             }
             pass.set_vertex_buffer(0, m.vertex.slice(..));
             pass.set_index_buffer(m.index.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..m.index_count, 0, 0..1);
+            let range = if shadow {
+                m.shadow_indices.clone()
+            } else {
+                0..m.index_count
+            };
+            pass.draw_indexed(range, 0, 0..1);
         }
     }
 
@@ -1361,7 +1437,14 @@ impl Renderer {
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
             // The floor receives shadows but casts none worth its fill cost.
-            self.draw_list(&mut pass, plan, false, Some((ID_FLOOR, v.items)), true);
+            self.draw_list(
+                &mut pass,
+                plan,
+                false,
+                true,
+                Some((ID_FLOOR, v.items)),
+                true,
+            );
         }
     }
 
@@ -1423,7 +1506,7 @@ impl Renderer {
             let [x, y, w, h] = v.viewport;
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
-            self.draw_list(&mut pass, plan, true, None, false);
+            self.draw_list(&mut pass, plan, true, false, None, false);
         }
     }
 
@@ -1454,7 +1537,7 @@ impl Renderer {
         let [x, y, w, h] = view.viewport;
         pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
         pass.set_scissor_rect(scissor[0], scissor[1], scissor[2], scissor[3]);
-        self.draw_list(&mut pass, plan, false, Some((id, view.items)), false);
+        self.draw_list(&mut pass, plan, false, false, Some((id, view.items)), false);
     }
 
     /// Resolves the multisampled ids and depth of the whole target, or only inside `scissor`

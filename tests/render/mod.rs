@@ -761,6 +761,206 @@ fn ycb_scan_renders_with_its_texture() {
     assert!(red_sd > 15.0, "texture detail visible (red sd {red_sd})");
 }
 
+/// A renderer that draws every mesh as uploaded (no level of detail).
+fn exact_renderer() -> Option<MutexGuard<'static, Renderer>> {
+    static R: OnceLock<Option<Mutex<Renderer>>> = OnceLock::new();
+    shared_renderer(&R, RenderConfig::default().with_lod_error_m(0.0))
+}
+
+/// One mesh drawn at its level of detail and exactly.
+struct LodViews {
+    /// Triangles the camera passes draw, the shadow pass draws, and as uploaded.
+    counts: (u64, u64, u64),
+    /// Per view: (at the level of detail, exact).
+    views: Vec<(Frame, Frame)>,
+}
+
+/// `mesh` drawn by the default renderer (at its level of detail) and by the exact one, from
+/// six views round `centre` at `distance_m`.
+fn lod_and_exact(mesh: &Mesh, centre: [f64; 3], distance_m: f64, size_px: u32) -> Option<LodViews> {
+    let mut frames = Vec::new();
+    let mut counts = (0, 0, 0);
+    let mut views = Vec::new();
+    for exact in [false, true] {
+        let mut r = if exact {
+            exact_renderer()?
+        } else {
+            renderer()?
+        };
+        let id = r.upload_mesh(mesh).unwrap();
+        let floor = r
+            .upload_mesh(&cuboid([2.0, 2.0, 0.02], [0.5, 0.5, 0.5]))
+            .unwrap();
+        if !exact {
+            let (source, shadow) = r.mesh_source_and_shadow_triangles(id).unwrap();
+            counts = (r.mesh_triangles(id).unwrap(), shadow, source);
+        } else {
+            assert_eq!(r.mesh_triangles(id), Some(counts.2), "exact draws all");
+        }
+        let scene = RenderScene {
+            items: vec![
+                item(id, Isometry3::identity(), FIRST_OBJECT_ID),
+                item(floor, at(centre[0], centre[1], -0.011), ID_FLOOR),
+            ],
+            lighting: Lighting::default(),
+        };
+        for k in 0..6 {
+            let az = f64::from(k) * PI / 3.0 + 0.2;
+            let eye = [
+                centre[0] + distance_m * az.cos(),
+                centre[1] + distance_m * az.sin(),
+                centre[2] + 0.5 * distance_m,
+            ];
+            let f = r
+                .render(&scene, &look(size_px, size_px, 40.0, eye, centre))
+                .unwrap();
+            if exact {
+                views.push(f);
+            } else {
+                frames.push(f);
+            }
+        }
+    }
+    Some(LodViews {
+        counts,
+        views: frames.into_iter().zip(views).collect(),
+    })
+}
+
+/// How far a level-of-detail frame is from the exact one: the fraction of the object's
+/// pixels (in either mask) that only one mask has, the mean per-pixel colour difference
+/// inside both masks and the largest difference of the two masks' mean colours (levels),
+/// and the 99th percentile of the depth difference inside both masks (m).
+fn lod_frame_difference(lod: &Frame, exact: &Frame) -> (f64, f64, f64, f64) {
+    let (mut either, mut one) = (0u32, 0u32);
+    let (mut colour, mut both) = (0.0f64, 0u32);
+    let mut depth = Vec::new();
+    let (mut sum, mut n) = ([[0.0f64; 3]; 2], [0.0f64; 2]);
+    for (f, (s, n)) in [lod, exact].iter().zip(sum.iter_mut().zip(n.iter_mut())) {
+        for (p, _) in f
+            .rgb
+            .pixels()
+            .zip(&f.ids)
+            .filter(|(_, i)| **i == FIRST_OBJECT_ID)
+        {
+            for (acc, v) in s.iter_mut().zip(p.0) {
+                *acc += f64::from(v);
+            }
+            *n += 1.0;
+        }
+    }
+    let shift = (0..3)
+        .map(|c| (sum[0][c] / n[0].max(1.0) - sum[1][c] / n[1].max(1.0)).abs())
+        .fold(0.0, f64::max);
+    for k in 0..lod.ids.len() {
+        let (a, b) = (
+            lod.ids[k] == FIRST_OBJECT_ID,
+            exact.ids[k] == FIRST_OBJECT_ID,
+        );
+        either += u32::from(a || b);
+        one += u32::from(a != b);
+        if a && b {
+            let (p, q) = (lod.rgb.as_raw(), exact.rgb.as_raw());
+            colour += (0..3)
+                .map(|c| f64::from(p[3 * k + c].abs_diff(q[3 * k + c])))
+                .sum::<f64>()
+                / 3.0;
+            both += 1;
+            depth.push((lod.depth_m[k] - exact.depth_m[k]).abs());
+        }
+    }
+    depth.sort_by(f32::total_cmp);
+    let p99 = depth
+        .get(depth.len() * 99 / 100)
+        .copied()
+        .unwrap_or(f32::MAX);
+    (
+        f64::from(one) / f64::from(either.max(1)),
+        colour / f64::from(both.max(1)),
+        shift,
+        f64::from(p99),
+    )
+}
+
+#[test]
+fn dense_meshes_are_drawn_at_their_level_of_detail() {
+    // A 5 cm sphere of 18,432 triangles, seen 0.3 m away (1.6 mm a pixel): simplified to
+    // 0.2 mm (shadow casters 0.8 mm) it should draw far fewer triangles and look the same.
+    let mesh = sphere(0.05, 96, [0.8, 0.3, 0.2]);
+    let Some(LodViews {
+        counts: (drawn, shadow, source),
+        views,
+    }) = lod_and_exact(&mesh, [0.0; 3], 0.3, 160)
+    else {
+        return;
+    };
+    eprintln!("sphere: {source} triangles, drawn {drawn}, shadow pass {shadow}");
+    assert_eq!(source, 2 * 96 * 96);
+    assert!(drawn < source / 4, "{drawn} of {source}");
+    assert!(shadow < drawn, "shadow casters {shadow}, camera {drawn}");
+    for (k, (lod, exact)) in views.iter().enumerate() {
+        dump(&format!("lod_sphere{k}"), lod);
+        dump(&format!("lod_sphere{k}_exact"), exact);
+        let (mask, colour, shift, depth_m) = lod_frame_difference(lod, exact);
+        eprintln!(
+            "view {k}: mask {mask:.4}, colour {colour:.2} (mean {shift:.2}), depth p99 \
+             {depth_m:.5} m"
+        );
+        // Measured on lavapipe: mask <= 0.6%, colour 0.3, depth p99 1.05 mm (silhouette
+        // pixels seen edge-on).
+        assert!(mask < 0.01, "view {k}: {mask} of the mask differs");
+        assert!(
+            colour < 1.0 && shift < 0.5,
+            "view {k}: colour {colour}, mean {shift}"
+        );
+        assert!(depth_m < 0.002, "view {k}: depth differs by {depth_m} m");
+    }
+}
+
+#[test]
+fn ycb_scans_look_the_same_at_their_level_of_detail() {
+    let Some(shared) = common::shared() else {
+        return;
+    };
+    for name in ["005_tomato_soup_can", "048_hammer"] {
+        let dir = shared.join("assets/ycb").join(name);
+        let Some(mesh) = load_ycb(&dir) else {
+            eprintln!("skipping: no textured scan in {}", dir.display());
+            return;
+        };
+        let (lo, hi) = mesh.aabb_m().unwrap();
+        let centre = [0, 1, 2].map(|k| f64::from(lo[k] + hi[k]) * 0.5);
+        // 0.4 m away in 128 px: 2.3 mm a pixel, closer than the benchmark's cameras.
+        let Some(LodViews {
+            counts: (drawn, shadow, source),
+            views,
+        }) = lod_and_exact(&mesh, centre, 0.4, 128)
+        else {
+            return;
+        };
+        eprintln!("{name}: {source} triangles, drawn {drawn}, shadow pass {shadow}");
+        assert!(drawn < source / 2, "{name}: {drawn} of {source}");
+        for (k, (lod, exact)) in views.iter().enumerate() {
+            dump(&format!("lod_{name}{k}"), lod);
+            dump(&format!("lod_{name}{k}_exact"), exact);
+            let (mask, colour, shift, depth_m) = lod_frame_difference(lod, exact);
+            eprintln!(
+                "{name} view {k}: mask {mask:.4}, colour {colour:.2} (mean {shift:.2}), \
+                 depth p99 {depth_m:.5} m"
+            );
+            // Measured on lavapipe: mask <= 0.5%, colour <= 4.3 levels a pixel (the scans'
+            // texture and shading detail moved by a fraction of a pixel), depth p99 1.04 mm.
+            assert!(mask < 0.01, "{name} view {k}: {mask} of the mask differs");
+            assert!(colour < 6.0, "{name} view {k}: colour differs by {colour}");
+            assert!(shift < 2.0, "{name} view {k}: mean colour moved by {shift}");
+            assert!(
+                depth_m < 0.002,
+                "{name} view {k}: depth differs by {depth_m} m"
+            );
+        }
+    }
+}
+
 #[test]
 fn crops_flag_occlusion_and_have_exact_sizes() {
     let Some(mut r) = renderer() else { return };
