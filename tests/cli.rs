@@ -221,7 +221,7 @@ fn perf_reports_each_stage_with_its_sample_count_and_scans() {
     // The scans (16,384 triangles each) are drawn at their level of detail, which
     // `--lod-error-mm 0` turns off.
     let tris = |j: &serde_json::Value, k: &str| j[k].as_u64().unwrap_or(0);
-    assert_eq!(json["render_lod_error_m"].as_f64(), Some(0.0002f32 as f64));
+    assert_eq!(json["render_lod_error_m"].as_f64(), Some(0.0002));
     let source = tris(&json, "render_source_triangles");
     assert!(source > 5 * 16_384, "{json}");
     assert!(tris(&json, "render_triangles") < source / 2, "{json}");

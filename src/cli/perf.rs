@@ -77,7 +77,8 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
         "substeps": scene.sim.substeps,
         "threads": 1,
         "render_msaa_samples": args.msaa_samples,
-        "render_lod_error_m": args.lod_error_m,
+        // The f32 as written (0.0002), not its f64 widening (0.00019999999494757503).
+        "render_lod_error_m": args.lod_error_m.to_string().parse::<f64>().unwrap_or(f64::NAN),
         "scans": lib.scan_classes(),
     });
     if let (Some(obj), serde_json::Value::Object(r)) = (json.as_object_mut(), render.to_json()) {

@@ -29,8 +29,7 @@ use crate::render::{
 /// cache key: bump it when rendered crops would change, so that old caches are not read.
 /// 2: shadows with one bilinear comparison tap instead of 3x3 PCF.
 /// 3: the shadow lookup offsets along the vertex normal (projected in the vertex shader).
-/// 4: meshes drawn at their level of detail (`RenderConfig::lod_error_m`, 0.2 mm).
-pub const RENDER_CROPS_VERSION: u32 = 4;
+pub const RENDER_CROPS_VERSION: u32 = 3;
 
 /// Meshes uploaded before the renderer is rebuilt (the renderer keeps every upload).
 const MESHES_PER_RENDERER: usize = 1500;
@@ -156,11 +155,15 @@ impl CropRenderer {
         let total: usize = subjects.iter().map(|s| s.meshes.len()).sum();
         if slot.is_none() || self.uploaded.get() + total > MESHES_PER_RENDERER {
             *slot = None;
+            // Training and evaluation crops draw every mesh as loaded (no level of detail):
+            // their cost is paid once into the crop cache, and the bundled model's training
+            // stays reproducible to the last loss digit.
             let config = RenderConfig {
                 msaa_samples: self.settings.msaa_samples,
                 shadow_map_px: 1024,
                 ..RenderConfig::default()
-            };
+            }
+            .with_lod_error_m(0.0);
             *slot = Some(Renderer::new(config)?);
             self.uploaded.set(0);
             self.surface_mesh.set(None);
