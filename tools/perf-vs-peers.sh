@@ -28,6 +28,11 @@ for i in $(seq "$rounds"); do
     echo "{\"round\": $i, \"who\": \"base-msaa1\", \"result\": $("$HANDME_BASE_BIN" perf --json --episodes 0 --msaa 1)}"
   fi
   if [ -d "$peers/../assets/ycb" ]; then
-    echo "{\"round\": $i, \"who\": \"handme-scans\", \"result\": $("$bin" perf --json --episodes 0 --assets "$peers/../assets" 2>/dev/null)}"
+    scans=(perf --json --episodes 0 --assets "$peers/../assets")
+    echo "{\"round\": $i, \"who\": \"handme-scans\", \"result\": $("$bin" "${scans[@]}" 2>/dev/null)}"
+    echo "{\"round\": $i, \"who\": \"handme-scans-msaa1\", \"result\": $("$bin" "${scans[@]}" --msaa 1 2>/dev/null)}"
+    # The scans as loaded (no level of detail), as every build before eb7e24b drew them.
+    echo "{\"round\": $i, \"who\": \"handme-scans-exact\", \"result\": $("$bin" "${scans[@]}" --lod-error-mm 0 2>/dev/null)}"
+    echo "{\"round\": $i, \"who\": \"handme-scans-exact-msaa1\", \"result\": $("$bin" "${scans[@]}" --lod-error-mm 0 --msaa 1 2>/dev/null)}"
   fi
 done
