@@ -1,4 +1,5 @@
-//! Render speed on the reference scene (640x480 colour + ids + depth, and crops), through
+//! Render speed on the reference scene (640x480 colour + ids + depth, and crops; with the
+//! real YCB scans at their level of detail and as loaded when `../shared` has them), through
 //! `handme::render::perf`. Run with `cargo bench --bench render`.
 
 use std::path::Path;
@@ -50,6 +51,36 @@ fn bench(c: &mut Criterion) {
                 handme::render::crops_from_frame(&frame, &unoccluded, &crops).map(|c| c.len())
             })
         });
+    }
+    // The peers' real YCB scans (when ../shared/assets has them), at the default level of
+    // detail and as loaded.
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets");
+    let mut lib = match handme::assets::ObjectLibrary::bundled() {
+        Ok(lib) => lib,
+        Err(e) => {
+            eprintln!("skipping the scan frames: {e}");
+            g.finish();
+            return;
+        }
+    };
+    if !assets.join("ycb").is_dir() || lib.use_scans_of(&assets, None).is_err() {
+        eprintln!("skipping the scan frames: no scans in {}", assets.display());
+        g.finish();
+        return;
+    }
+    for (name, lod_error_m) in [
+        ("frame_scans", RenderConfig::default().lod_error_m),
+        ("frame_scans_exact", 0.0),
+    ] {
+        let config = RenderConfig::default().with_lod_error_m(lod_error_m);
+        match PerfScene::load_with_library(&path, config, &lib) {
+            Ok(mut p) => {
+                g.bench_function(name, |b| {
+                    b.iter(|| p.renderer.render(&p.scene, &p.camera).map(|f| f.width))
+                });
+            }
+            Err(e) => eprintln!("skipping {name}: {e}"),
+        }
     }
     g.finish();
 }
