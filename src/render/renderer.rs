@@ -229,6 +229,10 @@ pub struct Renderer {
     shadow_bg: wgpu::BindGroup,
     meshes: Vec<GpuMesh>,
     textures: Vec<(Arc<Texture>, wgpu::TextureView)>,
+    /// The camera and shadow index lists of the meshes simplified so far, by content (see
+    /// [`lod_key`]): the benchmark uploads each episode's objects again, and simplifying a
+    /// 16,384-triangle scan takes about 10 ms.
+    lod_cache: HashMap<u64, LodIndices>,
     targets: HashMap<(u32, u32), Targets>,
     /// Readback of the per-object id rectangles of [`Self::unoccluded_pixel_counts`], kept
     /// across calls (grown as needed).
@@ -246,6 +250,23 @@ pub struct RenderTimings {
     pub gpu_and_map_s: f64,
     /// Unpadding and converting the readback into the [`Frame`].
     pub unpack_s: f64,
+}
+
+/// A mesh's index lists for the camera passes and for the shadow pass.
+type LodIndices = (Arc<[u32]>, Arc<[u32]>);
+
+/// Simplified meshes the renderer remembers ([`Renderer::lod_indices`]).
+const LOD_CACHE_MESHES: usize = 512;
+
+/// The level-of-detail cache's key: a hash of the mesh's positions and indices and the two
+/// bounds (SipHash with fixed keys, so the same in every run).
+fn lod_key(mesh: &Mesh, camera_m: f32, shadow_m: f32) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::hash::DefaultHasher::new();
+    bytemuck::cast_slice::<[f32; 3], u8>(&mesh.positions_m).hash(&mut h);
+    mesh.indices.hash(&mut h);
+    (camera_m.to_bits(), shadow_m.to_bits()).hash(&mut h);
+    h.finish()
 }
 
 /// `indices` simplified to at most `error_m` from the surface (meshoptimizer's edge collapses,
@@ -777,6 +798,7 @@ impl Renderer {
             shadow_bg,
             meshes: Vec::new(),
             textures: Vec::new(),
+            lod_cache: HashMap::new(),
             targets: HashMap::new(),
             solo_rb: None,
             last_timings: RenderTimings::default(),
@@ -920,6 +942,7 @@ impl Renderer {
                     .unwrap_or([0.0, 0.0]),
             })
             .collect();
+        let (camera_indices, shadow_indices) = self.lod_indices(mesh);
         let texture_view = match (&mesh.material.texture, mesh.uvs.is_empty()) {
             (Some(tex), false) => Some(self.texture_view(tex).map_err(bad)?),
             _ => None,
@@ -930,16 +953,9 @@ impl Renderer {
             contents: bytemuck::cast_slice(&vertices),
             usage: wgpu::BufferUsages::VERTEX,
         });
-        let camera_indices =
-            level_of_detail(&mesh.positions_m, &mesh.indices, self.config.lod_error_m);
-        let shadow_indices = level_of_detail(
-            &mesh.positions_m,
-            &mesh.indices,
-            self.config.shadow_lod_error_m,
-        );
         let index_count = camera_indices.len() as u32;
         let shadow_range = index_count..index_count + shadow_indices.len() as u32;
-        let all_indices = [camera_indices, shadow_indices].concat();
+        let all_indices = [&camera_indices[..], &shadow_indices[..]].concat();
         let index = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("indices"),
             contents: bytemuck::cast_slice(&all_indices),
@@ -977,6 +993,30 @@ impl Renderer {
             return Err(e);
         }
         Ok(MeshId(self.meshes.len() as u32 - 1))
+    }
+
+    /// The camera and shadow index lists of `mesh` at the configured levels of detail, from
+    /// the cache when the same mesh was simplified before.
+    fn lod_indices(&mut self, mesh: &Mesh) -> LodIndices {
+        let (camera_m, shadow_m) = (self.config.lod_error_m, self.config.shadow_lod_error_m);
+        if camera_m <= 0.0 && shadow_m <= 0.0 {
+            let all: Arc<[u32]> = mesh.indices.clone().into();
+            return (all.clone(), all);
+        }
+        let key = lod_key(mesh, camera_m, shadow_m);
+        if let Some(hit) = self.lod_cache.get(&key) {
+            return hit.clone();
+        }
+        let lists: LodIndices = (
+            level_of_detail(&mesh.positions_m, &mesh.indices, camera_m).into(),
+            level_of_detail(&mesh.positions_m, &mesh.indices, shadow_m).into(),
+        );
+        // A bound on memory for long runs over many distinct meshes.
+        if self.lod_cache.len() >= LOD_CACHE_MESHES {
+            self.lod_cache.clear();
+        }
+        self.lod_cache.insert(key, lists.clone());
+        lists
     }
 
     /// The GPU view of a texture, uploaded once per `Arc` (shared textures are shared).
@@ -1954,5 +1994,38 @@ mod tests {
         .unwrap();
         let frame = r.render(&scene, &camera).unwrap();
         assert!(frame.ids.contains(&FIRST_OBJECT_ID));
+    }
+
+    // Needs an adapter (lavapipe in CI); skips without one.
+    #[test]
+    fn a_mesh_uploaded_again_is_not_simplified_again() {
+        let mut r = match Renderer::new(RenderConfig::default()) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("skipping: {e}");
+                return;
+            }
+        };
+        let ball = crate::render::sphere_mesh(0.05, 96, [0.2, 0.4, 0.8, 1.0]);
+        let a = r.upload_mesh(&ball).unwrap();
+        let b = r.upload_mesh(&ball).unwrap();
+        assert_eq!(r.lod_cache.len(), 1, "one simplification for two uploads");
+        assert_eq!(r.mesh_triangles(a), r.mesh_triangles(b));
+        assert_eq!(
+            r.mesh_source_and_shadow_triangles(a),
+            r.mesh_source_and_shadow_triangles(b)
+        );
+        // Another mesh, or the same one at another bound, is simplified on its own.
+        let mut moved = ball.clone();
+        moved.positions_m[0][0] += 1e-4;
+        r.upload_mesh(&moved).unwrap();
+        assert_eq!(r.lod_cache.len(), 2);
+        r.config.lod_error_m = 0.001;
+        let c = r.upload_mesh(&ball).unwrap();
+        assert_eq!(r.lod_cache.len(), 3);
+        assert!(
+            r.mesh_triangles(c) < r.mesh_triangles(a),
+            "a coarser bound, fewer triangles"
+        );
     }
 }
