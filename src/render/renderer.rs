@@ -1951,16 +1951,17 @@ impl Renderer {
 mod tests {
     use super::*;
 
+    /// A renderer with the default config, or `None` (said on stderr) without an adapter.
+    fn renderer() -> Option<Renderer> {
+        Renderer::new(RenderConfig::default())
+            .map_err(|e| eprintln!("skipping: {e}"))
+            .ok()
+    }
+
     // Needs an adapter (lavapipe in CI); skips without one.
     #[test]
     fn a_device_error_is_an_error_and_the_renderer_goes_on() {
-        let mut r = match Renderer::new(RenderConfig::default()) {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("skipping: {e}");
-                return;
-            }
-        };
+        let Some(mut r) = renderer() else { return };
         let buffer = r.gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("test"),
             size: 16,
@@ -1999,13 +2000,7 @@ mod tests {
     // Needs an adapter (lavapipe in CI); skips without one.
     #[test]
     fn a_mesh_uploaded_again_is_not_simplified_again() {
-        let mut r = match Renderer::new(RenderConfig::default()) {
-            Ok(r) => r,
-            Err(e) => {
-                eprintln!("skipping: {e}");
-                return;
-            }
-        };
+        let Some(mut r) = renderer() else { return };
         let ball = crate::render::sphere_mesh(0.05, 96, [0.2, 0.4, 0.8, 1.0]);
         let a = r.upload_mesh(&ball).unwrap();
         let b = r.upload_mesh(&ball).unwrap();
