@@ -73,7 +73,8 @@ struct Cli {
     /// Level of detail of drawn meshes: the most a simplified mesh may deviate from its
     /// surface, in millimetres (0: every mesh as loaded); shadow casters get four times this.
     /// For render, gallery, perf and bench (train and eval crops draw meshes as loaded).
-    #[arg(long, global = true, value_name = "MM", default_value_t = 0.2)]
+    #[arg(long, global = true, value_name = "MM",
+          default_value_t = handme::render::DEFAULT_LOD_ERROR_MM)]
     lod_error_mm: f64,
     #[command(subcommand)]
     command: Command,

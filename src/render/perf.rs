@@ -173,6 +173,7 @@ impl PerfScene {
     /// rounds with the default crop settings.
     pub fn measure(&mut self, frames: u32, rounds: u32) -> Result<RenderPerf, RenderError> {
         let fps = render_fps(&mut self.renderer, &self.scene, &self.camera, frames)?;
+        let (source_triangles, shadow_triangles) = self.source_and_shadow_triangles();
         let last = self.renderer.last_timings();
         let cps = crops_per_s(
             &mut self.renderer,
@@ -188,8 +189,8 @@ impl PerfScene {
             height: self.camera.intrinsics.height_px,
             items: self.scene.items.len(),
             triangles: self.triangles(),
-            source_triangles: self.source_and_shadow_triangles().0,
-            shadow_triangles: self.source_and_shadow_triangles().1,
+            source_triangles,
+            shadow_triangles,
             adapter: adapter_summary(self.renderer.adapter_info()),
             last_frame: last,
         })

@@ -64,13 +64,17 @@ pub struct RenderConfig {
     /// Level of detail for the camera passes: each mesh is drawn simplified (edge collapses
     /// by meshoptimizer, UV seams and borders kept) to at most this deviation from its
     /// surface, in the mesh's own units (metres for scans and URDF meshes, which are drawn at
-    /// scale 1). 0 draws every mesh as uploaded. The default, 0.2 mm, is a tenth of a pixel
-    /// at the reference camera's table (about 2 mm a pixel there).
+    /// scale 1). 0 draws every mesh as uploaded. The default, [`DEFAULT_LOD_ERROR_MM`], is
+    /// a tenth of a pixel at the reference camera's table (about 2 mm a pixel there).
     pub lod_error_m: f32,
-    /// The same for the shadow pass's casters; the default, 0.8 mm, is about a third of a
-    /// texel of the default 1024 px shadow map over the reference scene.
+    /// The same for the shadow pass's casters; the default, four times the camera's
+    /// (0.8 mm), is about a third of a texel of the default 1024 px shadow map over the
+    /// reference scene.
     pub shadow_lod_error_m: f32,
 }
+
+/// The default level of detail of [`RenderConfig`], in millimetres (`--lod-error-mm`).
+pub const DEFAULT_LOD_ERROR_MM: f64 = 0.2;
 
 impl RenderConfig {
     /// The config with meshes drawn at the level of detail `error_m` (metres; 0: as
@@ -96,9 +100,10 @@ impl Default for RenderConfig {
             mipmaps: true,
             msaa_samples: 4,
             cull_back_faces: true,
-            lod_error_m: 0.0002,
-            shadow_lod_error_m: 0.0008,
+            lod_error_m: 0.0,
+            shadow_lod_error_m: 0.0,
         }
+        .with_lod_error_m((DEFAULT_LOD_ERROR_MM * 1e-3) as f32)
     }
 }
 
@@ -136,7 +141,8 @@ struct DrawUniform {
 
 struct GpuMesh {
     vertex: wgpu::Buffer,
-    /// The camera passes' indices, then the shadow pass's (see [`RenderConfig::lod_error_m`]).
+    /// The camera passes' indices, then the shadow pass's unless they are the same (see
+    /// [`RenderConfig::lod_error_m`]).
     index: wgpu::Buffer,
     index_count: u32,
     shadow_indices: std::ops::Range<u32>,
@@ -250,6 +256,17 @@ pub struct RenderTimings {
     pub gpu_and_map_s: f64,
     /// Unpadding and converting the readback into the [`Frame`].
     pub unpack_s: f64,
+}
+
+/// What a [`Renderer::draw_list`] call draws for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum DrawPass {
+    /// The shadow map: shadow casters' indices, no materials.
+    Shadow,
+    /// The id-only pass: camera indices, no materials.
+    Ids,
+    /// The main pass: camera indices with materials (the pipeline follows the texture).
+    Shaded,
 }
 
 /// A mesh's index lists for the camera passes and for the shadow pass.
@@ -954,8 +971,16 @@ impl Renderer {
             usage: wgpu::BufferUsages::VERTEX,
         });
         let index_count = camera_indices.len() as u32;
-        let shadow_range = index_count..index_count + shadow_indices.len() as u32;
-        let all_indices = [&camera_indices[..], &shadow_indices[..]].concat();
+        // The shadow list after the camera list, or the camera list itself when they agree
+        // (exact meshes, or one bound for both).
+        let (shadow_range, all_indices) = if camera_indices == shadow_indices {
+            (0..index_count, camera_indices.to_vec())
+        } else {
+            (
+                index_count..index_count + shadow_indices.len() as u32,
+                [&camera_indices[..], &shadow_indices[..]].concat(),
+            )
+        };
         let index = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("indices"),
             contents: bytemuck::cast_slice(&all_indices),
@@ -1404,8 +1429,7 @@ impl Renderer {
         &self,
         pass: &mut wgpu::RenderPass<'_>,
         plan: &ViewPlan,
-        with_material: bool,
-        shadow: bool,
+        kind: DrawPass,
         filter_id: Option<(u32, &[DrawItem])>,
         exclude: bool,
     ) {
@@ -1421,7 +1445,7 @@ impl Renderer {
             }
             let m = &self.meshes[mesh];
             pass.set_bind_group(1, &self.draw_bg, &[off]);
-            if with_material {
+            if kind == DrawPass::Shaded {
                 if textured != Some(m.textured) {
                     pass.set_pipeline(if m.textured {
                         &self.main_pipeline
@@ -1434,10 +1458,9 @@ impl Renderer {
             }
             pass.set_vertex_buffer(0, m.vertex.slice(..));
             pass.set_index_buffer(m.index.slice(..), wgpu::IndexFormat::Uint32);
-            let range = if shadow {
-                m.shadow_indices.clone()
-            } else {
-                0..m.index_count
+            let range = match kind {
+                DrawPass::Shadow => m.shadow_indices.clone(),
+                DrawPass::Shaded | DrawPass::Ids => 0..m.index_count,
             };
             pass.draw_indexed(range, 0, 0..1);
         }
@@ -1480,8 +1503,7 @@ impl Renderer {
             self.draw_list(
                 &mut pass,
                 plan,
-                false,
-                true,
+                DrawPass::Shadow,
                 Some((ID_FLOOR, v.items)),
                 true,
             );
@@ -1546,7 +1568,7 @@ impl Renderer {
             let [x, y, w, h] = v.viewport;
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
-            self.draw_list(&mut pass, plan, true, false, None, false);
+            self.draw_list(&mut pass, plan, DrawPass::Shaded, None, false);
         }
     }
 
@@ -1577,7 +1599,13 @@ impl Renderer {
         let [x, y, w, h] = view.viewport;
         pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
         pass.set_scissor_rect(scissor[0], scissor[1], scissor[2], scissor[3]);
-        self.draw_list(&mut pass, plan, false, false, Some((id, view.items)), false);
+        self.draw_list(
+            &mut pass,
+            plan,
+            DrawPass::Ids,
+            Some((id, view.items)),
+            false,
+        );
     }
 
     /// Resolves the multisampled ids and depth of the whole target, or only inside `scissor`
