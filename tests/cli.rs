@@ -189,7 +189,12 @@ fn perf_reports_each_stage_with_its_sample_count_and_scans() {
     assert_eq!(json["render_msaa_samples"], 1);
     assert_eq!(json["render_width"], 640);
     assert_eq!(json["scans"].as_array().map(Vec::len), Some(0));
-    for field in ["physics_steps_per_s", "render_fps", "crops_per_s"] {
+    for field in [
+        "physics_steps_per_s",
+        "render_fps",
+        "render_empty_fps",
+        "crops_per_s",
+    ] {
         let v = json[field].as_f64().unwrap_or(-1.0);
         assert!(v > 0.0 && v.is_finite(), "{field}: {v} in {json}");
     }

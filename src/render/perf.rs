@@ -55,6 +55,9 @@ pub fn crops_per_s(
 pub struct RenderPerf {
     /// Frames per second (colour + ids + depth), see [`render_fps`].
     pub render_fps: f64,
+    /// Frames per second of the same camera and targets with nothing drawn: clears, resolves,
+    /// copies and readback only, the most [`Self::render_fps`] could reach on this adapter.
+    pub empty_fps: f64,
     /// Crops per second, see [`crops_per_s`].
     pub crops_per_s: f64,
     /// Image width (px).
@@ -81,6 +84,7 @@ impl RenderPerf {
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({
             "render_fps": self.render_fps,
+            "render_empty_fps": self.empty_fps,
             "render_width": self.width,
             "render_height": self.height,
             "crops_per_s": self.crops_per_s,
@@ -175,6 +179,11 @@ impl PerfScene {
         let fps = render_fps(&mut self.renderer, &self.scene, &self.camera, frames)?;
         let (source_triangles, shadow_triangles) = self.source_and_shadow_triangles();
         let last = self.renderer.last_timings();
+        let nothing = RenderScene {
+            items: Vec::new(),
+            lighting: self.scene.lighting,
+        };
+        let empty_fps = render_fps(&mut self.renderer, &nothing, &self.camera, frames)?;
         let cps = crops_per_s(
             &mut self.renderer,
             &self.scene,
@@ -184,6 +193,7 @@ impl PerfScene {
         )?;
         Ok(RenderPerf {
             render_fps: fps,
+            empty_fps,
             crops_per_s: cps,
             width: self.camera.intrinsics.width_px,
             height: self.camera.intrinsics.height_px,
