@@ -1,5 +1,6 @@
 //! The renderer: GPU pipelines, mesh upload, and frame rendering with readback.
 
+use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
@@ -973,12 +974,14 @@ impl Renderer {
         let index_count = camera_indices.len() as u32;
         // The shadow list after the camera list, or the camera list itself when they agree
         // (exact meshes, or one bound for both).
-        let (shadow_range, all_indices) = if camera_indices == shadow_indices {
-            (0..index_count, camera_indices.to_vec())
+        let same =
+            Arc::ptr_eq(&camera_indices, &shadow_indices) || camera_indices == shadow_indices;
+        let (shadow_range, all_indices) = if same {
+            (0..index_count, Cow::Borrowed(&camera_indices[..]))
         } else {
             (
                 index_count..index_count + shadow_indices.len() as u32,
-                [&camera_indices[..], &shadow_indices[..]].concat(),
+                Cow::Owned([&camera_indices[..], &shadow_indices[..]].concat()),
             )
         };
         let index = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
