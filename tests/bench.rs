@@ -60,6 +60,8 @@ const RECORD_FIELDS: &[&str] = &[
     "verb",
     "template",
     "command_style",
+    "answer_class",
+    "answer_side",
     "retriever",
     "grasper",
     "candidates",
@@ -477,6 +479,18 @@ fn planned_episodes_follow_the_candidate_rule_with_fetchable_answers() {
             handme::lang::TemplateRole::HeldOut,
         );
         assert!(held.contains(&e.template.as_str()), "{}", e.template);
+        // By default every object that affords the verb is of a test class.
+        let split = cfg.split.as_ref().unwrap();
+        for c in &pos {
+            assert_eq!(
+                split.side(c),
+                Some(handme::model::Side::Test),
+                "{}: {c}",
+                e.episode_id
+            );
+        }
+        assert_eq!(e.answer_side, Some(handme::model::Side::Test));
+        assert!(pos.contains(&&e.answer_class), "{}", e.episode_id);
         verbs.insert(e.verb.clone());
     }
     assert!(
@@ -490,6 +504,42 @@ fn planned_episodes_follow_the_candidate_rule_with_fetchable_answers() {
     cfg.seed = 1;
     let other = bench::load_suite(&cfg, &lib).unwrap();
     assert_ne!(other.episodes, suite.episodes);
+    // Seen classes only, and both mixed: every episode names its answer's side.
+    cfg.answers = bench::Answers::Train;
+    let seen = bench::load_suite(&cfg, &lib).unwrap();
+    assert!(
+        seen.episodes
+            .iter()
+            .all(|e| e.answer_side == Some(handme::model::Side::Train))
+    );
+    cfg.answers = bench::Answers::Any;
+    let mixed = bench::load_suite(&cfg, &lib).unwrap();
+    let sides: std::collections::BTreeSet<_> =
+        mixed.episodes.iter().map(|e| e.answer_side).collect();
+    assert!(
+        sides.contains(&Some(handme::model::Side::Train)),
+        "{sides:?}"
+    );
+    assert!(
+        sides.contains(&Some(handme::model::Side::Test)),
+        "{sides:?}"
+    );
+    // A scene with no class of the side to ask for is left out, named, not run.
+    cfg.answers = bench::Answers::Val;
+    cfg.scenes = vec![root().join("scenes/kitchen_counter.toml"), small_scene()];
+    let val = bench::load_suite(&cfg, &lib).unwrap();
+    assert!(
+        val.manifest.skipped_scenes.contains_key("kitchen_counter"),
+        "{:?}",
+        val.manifest
+    );
+    assert!(val.episodes.iter().all(|e| e.scene == "small"));
+    cfg.scenes = vec![root().join("scenes/kitchen_counter.toml")];
+    let err = bench::load_suite(&cfg, &lib).err().unwrap().to_string();
+    assert!(
+        err.contains("--answers") && err.contains("kitchen_counter"),
+        "{err}"
+    );
 }
 
 /// `--assets`: the episodes use the real scans of the classes that have one (recorded in

@@ -99,6 +99,15 @@ fn episode(
         verb: verb.to_string(),
         template: "hand me something to {verb}".to_string(),
         command_style: "verb-only".to_string(),
+        answer_class: cands
+            .iter()
+            .find(|c| c.affords)
+            .map_or(String::new(), |c| c.class_id.clone()),
+        answer_side: Some(if index.is_multiple_of(2) {
+            handme::model::Side::Test
+        } else {
+            handme::model::Side::Train
+        }),
         retriever: "oracle".to_string(),
         grasper: "scripted".to_string(),
         candidates: cands,
@@ -402,6 +411,63 @@ fn stable_part(mut s: Summary) -> Summary {
     s.environment = serde_json::Value::Null;
     s.out = String::new();
     s
+}
+
+#[test]
+fn answer_sides_sum_to_the_run_and_cluster_intervals_are_seeded() {
+    let recs = records();
+    let s = summarize(&recs, &run_info());
+    let sides: Vec<&String> = s.by_answer_side.keys().collect();
+    assert_eq!(sides, ["test", "train"]);
+    let sum = |f: fn(&handme::bench::SideStats) -> usize| -> usize {
+        s.by_answer_side.values().map(f).sum()
+    };
+    assert_eq!(sum(|v| v.stats.episodes), s.episodes);
+    assert_eq!(sum(|v| v.stats.retrieval_correct), s.retrieval_correct);
+    assert_eq!(
+        sum(|v| v.stats.retrieval_top2_correct),
+        s.retrieval_top2_correct
+    );
+    assert_eq!(
+        sum(|v| v.stats.end_to_end_successes),
+        s.end_to_end_successes
+    );
+    assert_eq!(sum(|v| v.stats.grasp_attempts), s.grasp_attempts);
+    for v in s.by_answer_side.values() {
+        let ci = v.cluster.retrieval_top1_ci95;
+        assert!(0.0 <= ci[0] && ci[0] <= ci[1] && ci[1] <= 1.0, "{ci:?}");
+        assert_eq!(v.cluster.resamples, 2000);
+    }
+    // Rows are printed in summary.md beside the whole run.
+    let md = handme::bench::summary_markdown(&s);
+    assert!(md.contains("By side of the answer's class"), "{md}");
+    assert!(
+        md.contains("| test ") && md.contains("| train ") && md.contains("| all "),
+        "{md}"
+    );
+
+    // The bootstrap: seeded, within the range of the clusters' own rates, and wider than
+    // nothing when clusters disagree.
+    let clusters = [(10, 10, 9), (10, 0, 0), (10, 5, 5), (10, 8, 6)];
+    let a = handme::bench::cluster_bootstrap(&clusters, 2000);
+    assert_eq!(a, handme::bench::cluster_bootstrap(&clusters, 2000));
+    assert_eq!(a.clusters, 4);
+    let [lo, hi] = a.retrieval_top1_ci95;
+    assert!(
+        lo >= 0.0 && hi <= 1.0 && lo < 0.575 && 0.575 < hi,
+        "{lo} {hi}"
+    );
+    assert!(
+        hi - lo > 0.2,
+        "classes that disagree give a wide interval: {lo} {hi}"
+    );
+    let same = [(10, 5, 5), (10, 5, 5), (10, 5, 5)];
+    let b = handme::bench::cluster_bootstrap(&same, 500);
+    assert_eq!(b.retrieval_top1_ci95, [0.5, 0.5]);
+    assert_eq!(
+        handme::bench::cluster_bootstrap(&[], 10).retrieval_top1_ci95,
+        [0.0, 1.0]
+    );
 }
 
 #[test]

@@ -16,3 +16,4 @@ mod robot;
 mod scene;
 mod sim;
 mod sim_assets;
+mod split;

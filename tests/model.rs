@@ -10,9 +10,9 @@ use handme::lang::{
 };
 use handme::model::{
     CANDIDATES, ClassRecord, CropSource, DataConfig, EmbeddingModel, EvalConfig, EvalSplit,
-    ImageEncoderConfig, LrSchedule, ModelConfig, ModelError, Split, SyntheticCrops, TrainConfig,
-    TrainingData, apply_colour_matrix, colour_jitter_matrix, evaluate, held_out_nouns, make_tasks,
-    train, write_contact_sheet,
+    ImageEncoderConfig, LrSchedule, ModelConfig, ModelError, Split, SplitFractions, SyntheticCrops,
+    TaskRules, TrainConfig, TrainSummary, TrainingData, apply_colour_matrix, colour_jitter_matrix,
+    evaluate, held_out_tokens, make_tasks, train, write_contact_sheet,
 };
 
 const VERBS: [&str; 8] = [
@@ -33,6 +33,30 @@ fn classes() -> Vec<ClassRecord> {
             }
         })
         .collect()
+}
+
+/// The split a config trains on over `classes`: its seeded split, else the one of its seed.
+fn config_split(config: &TrainConfig, classes: &[ClassRecord]) -> Split {
+    config.seeded_split(classes).unwrap().unwrap_or_else(|| {
+        Split::stratified(classes, SplitFractions::default(), config.seed).unwrap()
+    })
+}
+
+/// Trains `config` on its split of `classes`.
+fn train_on(
+    config: &TrainConfig,
+    classes: &[ClassRecord],
+    crops: &dyn CropSource,
+    dir: &std::path::Path,
+) -> Result<TrainSummary, ModelError> {
+    train(
+        config,
+        classes,
+        &config_split(config, classes),
+        crops,
+        dir,
+        |_| {},
+    )
 }
 
 fn tmp_dir(name: &str) -> PathBuf {
@@ -141,16 +165,23 @@ fn tokenizer_and_vocab_unknown_words() {
 #[test]
 fn split_disjoint_and_held_out_nouns_never_in_training() {
     let classes = classes();
-    let split = Split::new(&classes, 0.8, 3).unwrap();
-    assert_eq!(split.train.len(), 24);
+    let split = Split::stratified(&classes, SplitFractions::default(), 3).unwrap();
     assert_eq!(split.test.len(), 6);
+    assert_eq!(split.val.len(), 3);
+    assert_eq!(split.train.len(), 21);
     let train: BTreeSet<_> = split.train.iter().collect();
     let test: BTreeSet<_> = split.test.iter().collect();
-    assert!(train.is_disjoint(&test));
-    assert_eq!(train.len() + test.len(), classes.len());
+    let val: BTreeSet<_> = split.val.iter().collect();
+    assert!(train.is_disjoint(&test) && train.is_disjoint(&val) && val.is_disjoint(&test));
+    assert_eq!(train.len() + test.len() + val.len(), classes.len());
+    assert!(
+        split.problems(&classes).is_empty(),
+        "{:?}",
+        split.problems(&classes)
+    );
     assert_ne!(
         split,
-        Split::new(&classes, 0.8, 4).unwrap(),
+        Split::stratified(&classes, SplitFractions::default(), 4).unwrap(),
         "the split depends on the seed"
     );
     let dir = tmp_dir("split");
@@ -162,12 +193,16 @@ fn split_disjoint_and_held_out_nouns_never_in_training() {
     )
     .unwrap();
     let err = Split::load(&dir.join("bad.json")).unwrap_err().to_string();
-    assert!(err.contains("`b`") && err.contains("both"), "{err}");
+    assert!(err.contains("`b`") && err.contains("two of"), "{err}");
 
     let train_classes = Split::select(&split.train, &classes).unwrap();
-    let test_classes = Split::select(&split.test, &classes).unwrap();
-    let held = held_out_nouns(&test_classes);
-    assert_eq!(held.len(), 12);
+    let held_classes = Split::select(&split.held_out(), &classes).unwrap();
+    let held = held_out_tokens(&held_classes);
+    assert_eq!(
+        held.len(),
+        18,
+        "two made-up nouns for each of 9 held-out classes"
+    );
     let data = TrainingData::new(
         train_classes.clone(),
         &held,
@@ -211,9 +246,11 @@ fn split_disjoint_and_held_out_nouns_never_in_training() {
 fn eval_tasks_one_positive_five_distinct_classes() {
     let classes = classes();
     for split in [EvalSplit::Unseen, EvalSplit::UnseenNouns, EvalSplit::Ycb] {
-        let (tasks, skipped) = make_tasks(split, &classes, 4, 9);
+        let plan = make_tasks(split, &classes, 4, 9, &TaskRules::default());
+        let (tasks, skipped) = (plan.tasks, plan.skipped_pairs);
         let pairs: usize = classes.iter().map(|c| c.verbs.len()).sum();
         assert_eq!(tasks.len() + skipped, pairs);
+        assert_eq!(plan.uncovered_pairs + plan.known_noun_pairs, 0);
         assert!(tasks.len() > pairs / 2);
         let phrasings = templates(
             if split == EvalSplit::UnseenNouns {
@@ -248,7 +285,7 @@ fn eval_tasks_one_positive_five_distinct_classes() {
         }
     }
     // Positions of the right candidate are spread, not always first.
-    let (tasks, _) = make_tasks(EvalSplit::Unseen, &classes, 4, 1);
+    let tasks = make_tasks(EvalSplit::Unseen, &classes, 4, 1, &TaskRules::default()).tasks;
     let positions: BTreeSet<_> = tasks.iter().map(|t| t.correct).collect();
     assert!(positions.len() >= 4, "{positions:?}");
 }
@@ -259,7 +296,7 @@ fn training_lowers_loss_beats_random_and_round_trips() {
     let crops = SyntheticCrops::new(&classes, 32);
     let dir = tmp_dir("train");
     let t0 = std::time::Instant::now();
-    let summary = train(&small_config(11, 300), &classes, &crops, &dir, |_| {}).unwrap();
+    let summary = train_on(&small_config(11, 300), &classes, &crops, &dir).unwrap();
     eprintln!(
         "300 steps in {:.1} s: {:.0} samples/s, loss {:.3} -> {:.3}",
         t0.elapsed().as_secs_f64(),
@@ -289,6 +326,7 @@ fn training_lowers_loss_beats_random_and_round_trips() {
     let report = evaluate(
         &model,
         EvalSplit::Unseen,
+        &train_classes,
         &train_classes,
         &crops,
         &EvalConfig::new().with_runs(2),
@@ -334,6 +372,7 @@ fn training_lowers_loss_beats_random_and_round_trips() {
         &model,
         EvalSplit::Ycb,
         &train_classes,
+        &train_classes,
         &other,
         &EvalConfig::new().with_runs(1),
     )
@@ -349,6 +388,7 @@ fn training_lowers_loss_beats_random_and_round_trips() {
             &model,
             eval_split,
             &test_classes,
+            &train_classes,
             &crops,
             &EvalConfig::new(),
         )
@@ -394,7 +434,7 @@ fn same_seed_same_model() {
     let imgs = crops.crops("class_05", 5, 1).unwrap();
     let scores = |seed: u64, name: &str| {
         let dir = tmp_dir(name);
-        train(&small_config(seed, 12), &classes, &crops, &dir, |_| {}).unwrap();
+        train_on(&small_config(seed, 12), &classes, &crops, &dir).unwrap();
         let s = EmbeddingModel::load(&dir)
             .unwrap()
             .score("I need an item that can pour", &imgs)
@@ -415,7 +455,7 @@ fn damaged_checkpoints_give_clear_errors() {
     let classes = classes();
     let crops = SyntheticCrops::new(&classes, 32);
     let dir = tmp_dir("ckpt");
-    train(&small_config(1, 2), &classes, &crops, &dir, |_| {}).unwrap();
+    train_on(&small_config(1, 2), &classes, &crops, &dir).unwrap();
     assert!(EmbeddingModel::load(&dir).is_ok());
 
     // Truncated weights.
@@ -471,26 +511,33 @@ fn split_seed_moves_the_split_and_nothing_else_needs_it() {
     let crops = SyntheticCrops::new(&classes, 32);
     let dir = tmp_dir("split-seed");
     let config = small_config(21, 2).with_split_seed(Some(5));
-    assert_eq!(config.split_seed(), 5);
+    let seeded = config.seeded_split(&classes).unwrap().unwrap();
     assert_eq!(
-        small_config(21, 2).split_seed(),
-        21,
-        "the split follows seed by default"
+        seeded,
+        Split::stratified(&classes, SplitFractions::default(), 5).unwrap()
     );
-    train(&config, &classes, &crops, &dir, |_| {}).unwrap();
+    assert_eq!(
+        small_config(21, 2).seeded_split(&classes).unwrap(),
+        None,
+        "no split seed: the official split, which the caller reads from its file"
+    );
+    train_on(&config, &classes, &crops, &dir).unwrap();
     let written = Split::load(&dir.join("split.json")).unwrap();
-    assert_eq!(written, Split::new(&classes, 0.8, 5).unwrap());
-    assert_ne!(written, Split::new(&classes, 0.8, 21).unwrap());
+    assert_eq!(written, seeded);
+    assert_ne!(
+        written,
+        Split::stratified(&classes, SplitFractions::default(), 21).unwrap()
+    );
 }
 
 #[test]
 fn max_train_classes_trains_on_a_seeded_subset_and_keeps_the_test_side() {
     let classes = classes();
     let crops = SyntheticCrops::new(&classes, 32);
-    let full = Split::new(&classes, 0.8, 7).unwrap();
+    let full = Split::stratified(&classes, SplitFractions::default(), 7).unwrap();
     let dir = tmp_dir("train-subset");
     let config = small_config(7, 2).with_max_train_classes(Some(10));
-    let summary = train(&config, &classes, &crops, &dir, |_| {}).unwrap();
+    let summary = train_on(&config, &classes, &crops, &dir).unwrap();
     let written = Split::load(&dir.join("split.json")).unwrap();
     assert_eq!(
         written.test, full.test,
@@ -507,12 +554,11 @@ fn max_train_classes_trains_on_a_seeded_subset_and_keeps_the_test_side() {
         full,
         "k above the count keeps all"
     );
-    let err = train(
+    let err = train_on(
         &small_config(7, 2).with_max_train_classes(Some(0)),
         &classes,
         &crops,
         &tmp_dir("train-subset-0"),
-        |_| {},
     )
     .unwrap_err()
     .to_string();
@@ -539,7 +585,7 @@ fn lr_schedules_and_jittered_training_are_deterministic() {
     config.data.saturation_jitter = 0.5;
     let scores = |name: &str, config: &TrainConfig| {
         let dir = tmp_dir(name);
-        train(config, &classes, &crops, &dir, |_| {}).unwrap();
+        train_on(config, &classes, &crops, &dir).unwrap();
         let s = EmbeddingModel::load(&dir)
             .unwrap()
             .score("I need an item that can pour", &imgs)
@@ -559,7 +605,7 @@ fn lr_schedules_and_jittered_training_are_deterministic() {
 
     config.data.hue_jitter_deg = 200.0;
     let dir = tmp_dir("jitter-bad");
-    let msg = train(&config, &classes, &crops, &dir, |_| {})
+    let msg = train_on(&config, &classes, &crops, &dir)
         .unwrap_err()
         .to_string();
     assert!(
@@ -582,7 +628,7 @@ fn contrastive_training_is_deterministic_and_checks_its_settings() {
         .with_contrastive_temperature(0.2);
     let run = |name: &str, config: &TrainConfig| {
         let dir = tmp_dir(name);
-        let summary = train(config, &classes, &crops, &dir, |_| {}).unwrap();
+        let summary = train_on(config, &classes, &crops, &dir).unwrap();
         let s = EmbeddingModel::load(&dir)
             .unwrap()
             .score("I need an item that can pour", &imgs)
@@ -612,7 +658,7 @@ fn contrastive_training_is_deterministic_and_checks_its_settings() {
             config.clone().with_contrastive_weight(-1.0),
         ),
     ] {
-        let msg = train(&bad, &classes, &crops, &tmp_dir("contrastive-bad"), |_| {})
+        let msg = train_on(&bad, &classes, &crops, &tmp_dir("contrastive-bad"))
             .unwrap_err()
             .to_string();
         assert!(msg.contains(field), "{msg}");
@@ -691,6 +737,10 @@ fn train_config_file_defaults_and_unknown_fields() {
     let obj = old.as_object_mut().unwrap();
     obj.remove("lr_schedule");
     obj.remove("split_seed");
+    obj.remove("val_fraction");
+    obj.remove("test_fraction");
+    // Written before splits had a validation side.
+    obj.insert("train_fraction".into(), serde_json::json!(0.8));
     let data = obj["data"].as_object_mut().unwrap();
     data.remove("hue_jitter_deg");
     data.remove("saturation_jitter");
@@ -938,7 +988,8 @@ fn bundled_model_beats_random_on_rendered_unseen_classes() {
         .with_crops_per_class(2)
         .with_seed(12345)
         .with_examples(0);
-    let report = evaluate(&model, EvalSplit::Unseen, &test, &crops, &config).unwrap();
+    let train = Split::select(&split.train, &all).unwrap();
+    let report = evaluate(&model, EvalSplit::Unseen, &test, &train, &crops, &config).unwrap();
     eprintln!(
         "bundled model, unseen classes: {} tasks, top-1 {:.3}, top-2 {:.3}",
         report.tasks, report.top1, report.top2

@@ -345,14 +345,38 @@ fn every_bundled_scene_settles_on_the_table() {
     }
 }
 
+/// The workshop scene and planning of the default suite of 2026-12-16 (its pool before the
+/// test classes `pencil` and `knife` joined it; answers of any class), whose episodes the two
+/// regressions below name.
+fn workshop_as_of_2026_12_16(tag: &str) -> handme::bench::BenchConfig {
+    let text = std::fs::read_to_string(common::root().join("scenes/workshop_bench.toml")).unwrap();
+    let old = text.replace(", \"pencil\", \"knife\"]", "]");
+    assert_ne!(
+        old, text,
+        "the pool's additions are where this expects them"
+    );
+    let dir = std::env::temp_dir().join(format!("handme-workshop-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("workshop_bench.toml");
+    // Relative paths in the scene (the robot URDF) are resolved from the scene's folder.
+    let old = old.replace(
+        "\"../robots/",
+        &format!("\"{}/robots/", common::root().display()),
+    );
+    std::fs::write(&path, old).unwrap();
+    let mut cfg = handme::bench::BenchConfig::defaults(std::env::temp_dir()).unwrap();
+    cfg.scenes = vec![path];
+    cfg.answers = handme::bench::Answers::Any;
+    cfg
+}
+
 /// Benchmark episode workshop_bench/0072 (run seed 0) failed at setup: the greedy layout put
 /// the first objects so that the fifth had no room, though the five fit. The layout now starts
 /// over before it gives up.
 #[test]
 fn a_crowded_layout_starts_over_instead_of_failing() {
     let lib = lib();
-    let mut cfg = handme::bench::BenchConfig::defaults(std::env::temp_dir()).unwrap();
-    cfg.scenes = vec![common::root().join("scenes/workshop_bench.toml")];
+    let cfg = workshop_as_of_2026_12_16("crowded");
     let suite = handme::bench::load_suite(&cfg, &lib).unwrap();
     let spec = &suite.episodes[72];
     assert_eq!(spec.episode_id, "workshop_bench/0072");
@@ -372,8 +396,7 @@ fn scan_footprints_are_the_scans_own() {
     };
     let mut lib = lib();
     lib.use_scans(&shared.join("assets")).unwrap();
-    let mut cfg = handme::bench::BenchConfig::defaults(std::env::temp_dir()).unwrap();
-    cfg.scenes = vec![common::root().join("scenes/workshop_bench.toml")];
+    let cfg = workshop_as_of_2026_12_16("footprints");
     let suite = handme::bench::load_suite(&cfg, &lib).unwrap();
     let spec = &suite.episodes[87];
     let scene = handme::bench::episode_scene(&suite.scenes[0], spec);

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::assets::{ObjectLibrary, RobotModel};
 use crate::grasp::{GraspTarget, scene_robot};
 use crate::lang::{TemplateKind, TemplateRole, render_command, templates};
+use crate::model::{Side, Split};
 use crate::render::{self, CropConfig, Renderer, SceneMeshes};
 use crate::scene::{Candidates, CommandStyle, Scene, TemplateSet};
 use crate::sim::{World, WorldConfig, derive_seed};
@@ -52,6 +53,70 @@ pub struct EpisodeSpec {
     /// The classes the scene's sampled objects are drawn from in this episode (all of them
     /// are placed); empty when the scene has no `[objects.sample]`.
     pub sampled_classes: Vec<String>,
+    /// The class planned as the answer (with `one-or-more`, the one the plan drew; every
+    /// object that affords the verb is of an allowed class).
+    #[serde(default)]
+    pub answer_class: String,
+    /// Its side of the class split (`None`: the split does not list it, or no split).
+    #[serde(default)]
+    pub answer_side: Option<Side>,
+}
+
+/// Which classes an episode may ask for (`handme bench --answers`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Answers {
+    /// Any class (seen and unseen mixed).
+    #[default]
+    Any,
+    /// Classes on the split's `train` side only (seen classes).
+    Train,
+    /// Classes on the split's `val` side only.
+    Val,
+    /// Classes on the split's `test` side only (unseen classes: the headline suite).
+    Test,
+}
+
+impl Answers {
+    /// The side this restricts to (`None`: any class).
+    pub fn side(self) -> Option<Side> {
+        match self {
+            Answers::Any => None,
+            Answers::Train => Some(Side::Train),
+            Answers::Val => Some(Side::Val),
+            Answers::Test => Some(Side::Test),
+        }
+    }
+}
+
+/// Which classes may answer: `answers` on `split`'s sides.
+#[derive(Clone, Copy, Debug)]
+pub struct AnswerRule<'a> {
+    /// The class split (the official one).
+    pub split: Option<&'a Split>,
+    /// The side answers come from.
+    pub answers: Answers,
+}
+
+impl AnswerRule<'_> {
+    /// Any class may answer.
+    pub const ANY: AnswerRule<'static> = AnswerRule {
+        split: None,
+        answers: Answers::Any,
+    };
+
+    /// Whether `class` may be the object that affords the command's verb.
+    pub fn allows(&self, class: &str) -> bool {
+        match self.answers.side() {
+            None => true,
+            Some(side) => self.split.and_then(|s| s.side(class)) == Some(side),
+        }
+    }
+
+    /// The side of `class` in the split.
+    pub fn side_of(&self, class: &str) -> Option<Side> {
+        self.split.and_then(|s| s.side(class))
+    }
 }
 
 fn style_name(s: CommandStyle) -> &'static str {
@@ -61,16 +126,28 @@ fn style_name(s: CommandStyle) -> &'static str {
     }
 }
 
+/// Whether `class` may be an object that affords the asked verb: one the gripper can lift
+/// (the answer must be fetchable; ungraspable classes are only ever distractors) and of a
+/// class the answer rule allows.
+fn answerable(lib: &ObjectLibrary, class: &str, answers: &AnswerRule<'_>) -> bool {
+    lib.get(class).is_ok_and(|k| k.graspable) && answers.allows(class)
+}
+
 /// A verb is a valid question for a set of classes under the candidate rule when every
-/// object that affords it is one the gripper can lift (the answer must be fetchable;
-/// ungraspable classes are only ever distractors) and their number fits the rule.
-fn fits(lib: &ObjectLibrary, classes: &[&str], verb: &str, rule: Candidates) -> bool {
+/// object that affords it is answerable and their number fits the rule.
+fn fits(
+    lib: &ObjectLibrary,
+    classes: &[&str],
+    verb: &str,
+    rule: Candidates,
+    answers: &AnswerRule<'_>,
+) -> bool {
     let pos: Vec<&str> = classes
         .iter()
         .copied()
         .filter(|c| affords(lib, c, verb))
         .collect();
-    let all_graspable = pos.iter().all(|c| lib.get(c).is_ok_and(|k| k.graspable));
+    let all_graspable = pos.iter().all(|c| answerable(lib, c, answers));
     match rule {
         Candidates::ExactlyOne => pos.len() == 1 && all_graspable,
         Candidates::OneOrMore => !pos.is_empty() && all_graspable,
@@ -82,11 +159,16 @@ fn affords(lib: &ObjectLibrary, class: &str, verb: &str) -> bool {
         .is_ok_and(|k| k.verbs.iter().any(|v| v == verb))
 }
 
-/// The pool classes usable in an episode asking for `verb`: all but the ungraspable ones
-/// that afford it.
-fn usable_pool<'a>(lib: &ObjectLibrary, pool: &'a [String], verb: &str) -> Vec<&'a String> {
+/// The pool classes usable in an episode asking for `verb`: all but those that afford it and
+/// are not answerable.
+fn usable_pool<'a>(
+    lib: &ObjectLibrary,
+    pool: &'a [String],
+    verb: &str,
+    answers: &AnswerRule<'_>,
+) -> Vec<&'a String> {
     pool.iter()
-        .filter(|c| !affords(lib, c, verb) || lib.get(c).is_ok_and(|k| k.graspable))
+        .filter(|c| !affords(lib, c, verb) || answerable(lib, c, answers))
         .collect()
 }
 
@@ -94,8 +176,9 @@ fn usable_pool<'a>(lib: &ObjectLibrary, pool: &'a [String], verb: &str) -> Vec<&
 /// scene's own episode seed). For a scene with `[objects.sample]`, each episode draws a verb,
 /// then the sampled classes so that the rule holds over all objects on the table (explicit
 /// ones included): `exactly-one` (one object affords the verb, like the paper's tasks) or
-/// `one-or-more` (like its robot demo). The object that affords it is always graspable.
-/// A scene with explicit objects only asks for verbs that fit its objects.
+/// `one-or-more` (like its robot demo). The object that affords it is always graspable and of
+/// a class `answers` allows. A scene with explicit objects only asks for verbs that fit its
+/// objects.
 pub fn plan_scene_episodes(
     scene: &Scene,
     scene_index: usize,
@@ -103,6 +186,7 @@ pub fn plan_scene_episodes(
     run_seed: u64,
     count: usize,
     first_index: usize,
+    answers: &AnswerRule<'_>,
 ) -> Result<Vec<EpisodeSpec>, BenchError> {
     let eps = &scene.episodes;
     let file = scene.source.display().to_string();
@@ -148,20 +232,17 @@ pub fn plan_scene_episodes(
         .into_iter()
         .filter(|v| {
             if n_sample == 0 {
-                return fits(lib, &explicit, v, eps.candidates);
+                return fits(lib, &explicit, v, eps.candidates, answers);
             }
             let explicit_pos: Vec<&str> = explicit
                 .iter()
                 .copied()
                 .filter(|c| affords(lib, c, v))
                 .collect();
-            if explicit_pos
-                .iter()
-                .any(|c| !lib.get(c).is_ok_and(|k| k.graspable))
-            {
+            if explicit_pos.iter().any(|c| !answerable(lib, c, answers)) {
                 return false;
             }
-            let usable = usable_pool(lib, &pool, v);
+            let usable = usable_pool(lib, &pool, v, answers);
             let pool_pos = usable.iter().filter(|c| affords(lib, c, v)).count();
             let pool_neg = usable.len() - pool_pos;
             match eps.candidates {
@@ -177,15 +258,25 @@ pub fn plan_scene_episodes(
         })
         .collect();
     if possible.is_empty() {
-        return Err(bad(format!(
-            "no verb can be asked for under candidates = {:?}: expected objects of which \
-             {} affords a verb (and is graspable)",
-            eps.candidates,
-            match eps.candidates {
-                Candidates::ExactlyOne => "exactly one",
-                Candidates::OneOrMore => "at least one",
-            }
-        )));
+        return Err(BenchError::NoAnswer {
+            file: file.clone(),
+            message: format!(
+                "no verb can be asked for under candidates = {:?}{}: expected objects of which \
+                 {} affords a verb (and is graspable{})",
+                eps.candidates,
+                answers.answers.side().map_or(String::new(), |s| format!(
+                    " with answers from the `{s}` classes"
+                )),
+                match eps.candidates {
+                    Candidates::ExactlyOne => "exactly one",
+                    Candidates::OneOrMore => "at least one",
+                },
+                answers
+                    .answers
+                    .side()
+                    .map_or(String::new(), |s| format!(" and of a `{s}` class"))
+            ),
+        });
     }
 
     let kind = match eps.command_style {
@@ -211,10 +302,7 @@ pub fn plan_scene_episodes(
             let mut pos: Vec<&str> = explicit
                 .iter()
                 .copied()
-                .filter(|c| {
-                    lib.get(c)
-                        .is_ok_and(|k| k.graspable && k.verbs.contains(&verb))
-                })
+                .filter(|c| affords(lib, c, &verb) && answerable(lib, c, answers))
                 .collect();
             pos.sort();
             positive = pos[rng.random_range(0..pos.len())].to_string();
@@ -224,7 +312,7 @@ pub fn plan_scene_episodes(
                 .copied()
                 .filter(|c| affords(lib, c, &verb))
                 .collect();
-            let usable = usable_pool(lib, &pool, &verb);
+            let usable = usable_pool(lib, &pool, &verb, answers);
             let mut pos: Vec<&String> = usable
                 .iter()
                 .copied()
@@ -277,6 +365,8 @@ pub fn plan_scene_episodes(
             command,
             command_style: style_name(eps.command_style).to_string(),
             sampled_classes: sampled,
+            answer_side: answers.side_of(&positive),
+            answer_class: positive,
         });
     }
     Ok(out)
@@ -341,6 +431,8 @@ fn base_record(
         verb: spec.verb.clone(),
         template: spec.template.clone(),
         command_style: spec.command_style.clone(),
+        answer_class: spec.answer_class.clone(),
+        answer_side: spec.answer_side,
         retriever: retriever.to_string(),
         grasper: grasper.to_string(),
         candidates: Vec::new(),

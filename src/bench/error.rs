@@ -43,6 +43,14 @@ pub enum BenchError {
         /// What is wrong and what was expected.
         message: String,
     },
+    /// No verb of a scene can be asked for under its candidate rule and the answer rule.
+    #[error("{file}: {message}")]
+    NoAnswer {
+        /// The scene file.
+        file: String,
+        /// Why, and what was expected.
+        message: String,
+    },
     /// A policy could not be set up (not an episode failure: e.g. the model does not load).
     #[error("policy {policy}: {message}")]
     Policy {

@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::metrics::{GroupStats, StageTiming, Summary};
+use super::metrics::{GroupStats, SideStats, StageTiming, Summary};
 
 /// Column alignment.
 #[derive(Clone, Copy)]
@@ -144,6 +144,74 @@ fn group_table(first: &str, groups: &std::collections::BTreeMap<String, GroupSta
     )
 }
 
+/// A cluster interval cell: `41-63`.
+fn span(ci: [f64; 2]) -> String {
+    format!("{:.0}-{:.0}", 100.0 * ci[0], 100.0 * ci[1])
+}
+
+fn side_row(name: &str, g: &GroupStats, classes: usize, c: &super::ClusterInterval) -> Vec<String> {
+    vec![
+        name.to_string(),
+        g.episodes.to_string(),
+        classes.to_string(),
+        rate_cell(g.retrieval_top1, g.retrieval_top1_ci95, g.episodes),
+        span(c.retrieval_top1_ci95),
+        rate_cell(g.retrieval_top2, g.retrieval_top2_ci95, g.episodes),
+        rate_cell(g.end_to_end_success, g.end_to_end_success_ci95, g.episodes),
+        span(c.end_to_end_success_ci95),
+    ]
+}
+
+/// The answers by side of the official class split, beside the whole run, with Wilson and
+/// cluster-bootstrap intervals.
+fn side_section(s: &Summary) -> String {
+    use Align::{Left, Right};
+    let mut md = String::from(
+        "\n## By side of the answer's class (official split: test = unseen in training)\n\n",
+    );
+    let mut rows: Vec<Vec<String>> = s
+        .by_answer_side
+        .iter()
+        .map(|(k, v): (&String, &SideStats)| side_row(k, &v.stats, v.answer_classes, &v.cluster))
+        .collect();
+    let all = GroupStats {
+        episodes: s.episodes,
+        retrieval_correct: s.retrieval_correct,
+        retrieval_top1: s.retrieval_top1,
+        retrieval_top1_ci95: s.retrieval_top1_ci95,
+        retrieval_top2_correct: s.retrieval_top2_correct,
+        retrieval_top2: s.retrieval_top2,
+        retrieval_top2_ci95: s.retrieval_top2_ci95,
+        grasp_attempts: s.grasp_attempts,
+        grasp_successes: s.grasp_successes,
+        grasp_success: s.grasp_success,
+        grasp_success_ci95: s.grasp_success_ci95,
+        end_to_end_successes: s.end_to_end_successes,
+        end_to_end_success: s.end_to_end_success,
+        end_to_end_success_ci95: s.end_to_end_success_ci95,
+    };
+    rows.push(side_row("all", &all, s.cluster.clusters, &s.cluster));
+    md.push_str(&table(
+        &[
+            "answers",
+            "episodes",
+            "classes",
+            "top-1",
+            "by class",
+            "top-2",
+            "end-to-end",
+            "by class",
+        ],
+        &[Left, Right, Right, Right, Right, Right, Right, Right],
+        &rows,
+    ));
+    md.push_str(
+        "\n`by class`: 95% cluster-bootstrap interval, resampling answer classes\n\
+         (episodes of one class are not independent).\n",
+    );
+    md
+}
+
 /// `summary.md`: the headline rates with 95% intervals, then breakdowns by verb, class and
 /// scene, failure reasons and stage times. Also the table `handme bench` prints at the end.
 pub fn summary_markdown(s: &Summary) -> String {
@@ -208,6 +276,7 @@ pub fn summary_markdown(s: &Summary) -> String {
         "\nGrasp success is over attempted grasps; the other rates are over all episodes.\n",
     );
     md.push_str("Breakdown cells: rate (95% interval), in percent.\n");
+    md.push_str(&side_section(s));
 
     md.push_str("\n## By verb\n\n");
     md.push_str(&group_table("verb", &s.by_verb));

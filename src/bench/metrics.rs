@@ -8,9 +8,16 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::record::EpisodeRecord;
+
+/// Resamples of the cluster bootstrap.
+const BOOTSTRAP_RESAMPLES: usize = 2000;
+/// The bootstrap's seed: its intervals are a function of the records alone.
+const BOOTSTRAP_SEED: u64 = 0xb007_5eed;
 
 /// The normal quantile of a two-sided 95% interval.
 const Z_95: f64 = 1.959964;
@@ -126,6 +133,73 @@ impl GroupStats {
             end_to_end_success_ci95: wilson_interval(c.e2e, c.episodes),
         }
     }
+}
+
+/// 95% intervals of retrieval top-1 and end-to-end success from a cluster bootstrap:
+/// episodes that ask for one answer class are not independent (one class the model gets
+/// wrong fails all of them), so whole classes are resampled with replacement.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClusterInterval {
+    /// Clusters (answer classes) resampled.
+    pub clusters: usize,
+    /// Resamples drawn.
+    pub resamples: usize,
+    /// The 2.5% and 97.5% percentiles of retrieval top-1 over the resamples.
+    pub retrieval_top1_ci95: [f64; 2],
+    /// The same for end-to-end success.
+    pub end_to_end_success_ci95: [f64; 2],
+}
+
+/// The percentile interval of (top-1, end-to-end) rates over `resamples` draws of
+/// `clusters.len()` clusters with replacement; each cluster is (episodes, top-1 successes,
+/// end-to-end successes). Seeded: the same clusters give the same interval.
+pub fn cluster_bootstrap(clusters: &[(usize, usize, usize)], resamples: usize) -> ClusterInterval {
+    let k = clusters.len();
+    if k == 0 || resamples == 0 {
+        return ClusterInterval {
+            clusters: k,
+            resamples,
+            retrieval_top1_ci95: [0.0, 1.0],
+            end_to_end_success_ci95: [0.0, 1.0],
+        };
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+    let (mut top1, mut e2e) = (Vec::with_capacity(resamples), Vec::with_capacity(resamples));
+    for _ in 0..resamples {
+        let (mut n, mut a, mut b) = (0usize, 0usize, 0usize);
+        for _ in 0..k {
+            let c = clusters[rng.random_range(0..k)];
+            n += c.0;
+            a += c.1;
+            b += c.2;
+        }
+        top1.push(rate(a, n));
+        e2e.push(rate(b, n));
+    }
+    let interval = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        [quantile(&v, 0.025), quantile(&v, 0.975)]
+    };
+    ClusterInterval {
+        clusters: k,
+        resamples,
+        retrieval_top1_ci95: interval(top1),
+        end_to_end_success_ci95: interval(e2e),
+    }
+}
+
+/// The episodes whose answer is of one side of the class split.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SideStats {
+    /// Rates with Wilson intervals.
+    #[serde(flatten)]
+    pub stats: GroupStats,
+    /// Distinct answer classes.
+    pub answer_classes: usize,
+    /// Cluster-bootstrap intervals (by answer class).
+    pub cluster: ClusterInterval,
 }
 
 /// Grasps of one object class (the class of the object actually grasped).
@@ -248,6 +322,14 @@ pub struct Summary {
     pub grasp_by_class: BTreeMap<String, GraspClassStats>,
     /// Scene → its episodes' rates.
     pub by_scene: BTreeMap<String, GroupStats>,
+    /// Cluster-bootstrap intervals of the whole run (clusters: answer classes).
+    #[serde(default)]
+    pub cluster: ClusterInterval,
+    /// Side of the official class split of the episode's answer (`train`: seen by the
+    /// bundled model; `val`, `test`: unseen; `unlisted`) → rates. The sides' episodes sum
+    /// to `episodes`.
+    #[serde(default)]
+    pub by_answer_side: BTreeMap<String, SideStats>,
     /// Wall-clock statistics (vary between runs).
     pub timing: TimingSummary,
     /// Where the run ran (free-form).
@@ -365,6 +447,56 @@ fn timing_summary(records: &[&EpisodeRecord], wall_s: f64) -> TimingSummary {
     }
 }
 
+/// The cluster key of an episode: its planned answer class, else its truth classes.
+fn answer_key(r: &EpisodeRecord) -> String {
+    if r.answer_class.is_empty() {
+        truth_class_key(r)
+    } else {
+        r.answer_class.clone()
+    }
+}
+
+/// The bootstrap clusters of `records`: per answer class (sorted), (episodes, top-1, e2e).
+fn clusters<'a>(records: impl Iterator<Item = &'a EpisodeRecord>) -> Vec<(usize, usize, usize)> {
+    let mut m: BTreeMap<String, (usize, usize, usize)> = BTreeMap::new();
+    for r in records {
+        let c = m.entry(answer_key(r)).or_default();
+        c.0 += 1;
+        c.1 += usize::from(r.retrieval_top1);
+        c.2 += usize::from(r.end_to_end_success);
+    }
+    m.into_values().collect()
+}
+
+fn side_key(r: &EpisodeRecord) -> String {
+    r.answer_side
+        .map_or("unlisted".to_string(), |s| s.name().to_string())
+}
+
+/// Rates per side of the answer class.
+fn by_answer_side(records: &[&EpisodeRecord]) -> BTreeMap<String, SideStats> {
+    let mut keys: BTreeSet<String> = records.iter().map(|r| side_key(r)).collect();
+    keys.retain(|k| !k.is_empty());
+    keys.into_iter()
+        .map(|k| {
+            let group: Vec<&EpisodeRecord> = records
+                .iter()
+                .copied()
+                .filter(|r| side_key(r) == k)
+                .collect();
+            let mut c = Counts::default();
+            group.iter().for_each(|r| c.add(r));
+            let cl = clusters(group.iter().copied());
+            let stats = SideStats {
+                stats: GroupStats::from_counts(&c),
+                answer_classes: cl.len(),
+                cluster: cluster_bootstrap(&cl, BOOTSTRAP_RESAMPLES),
+            };
+            (k, stats)
+        })
+        .collect()
+}
+
 /// Summarises a run's result lines (in any order: they are sorted by `index` first).
 pub fn summarize(records: &[EpisodeRecord], run: &RunInfo) -> Summary {
     let mut sorted: Vec<&EpisodeRecord> = records.iter().collect();
@@ -446,6 +578,8 @@ pub fn summarize(records: &[EpisodeRecord], run: &RunInfo) -> Summary {
         by_class: groups(by_class),
         grasp_by_class,
         by_scene: groups(by_scene),
+        cluster: cluster_bootstrap(&clusters(sorted.iter().copied()), BOOTSTRAP_RESAMPLES),
+        by_answer_side: by_answer_side(&sorted),
         timing,
         environment: run.environment.clone(),
         config: run.config.clone(),

@@ -19,15 +19,15 @@ pub use builtin::{
     EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
 };
 pub use episode::{
-    EpisodeContext, EpisodeSpec, episode_dir, episode_scene, load_scene_robot, plan_scene_episodes,
-    run_episode,
+    AnswerRule, Answers, EpisodeContext, EpisodeSpec, episode_dir, episode_scene, load_scene_robot,
+    plan_scene_episodes, run_episode,
 };
 pub use error::BenchError;
 pub use external::{ExternalRetriever, PROTOCOL_VERSION, kill_policy_processes};
 pub use markdown::summary_markdown;
 pub use metrics::{
-    GraspClassStats, GroupStats, RunInfo, StageTiming, Summary, TimingSummary, summarize,
-    wilson_interval,
+    ClusterInterval, GraspClassStats, GroupStats, RunInfo, SideStats, StageTiming, Summary,
+    TimingSummary, cluster_bootstrap, summarize, wilson_interval,
 };
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
 pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};

@@ -103,6 +103,13 @@ pub struct EpisodeRecord {
     pub template: String,
     /// `verb-only` or `noun-and-verb`.
     pub command_style: String,
+    /// The class planned as the answer.
+    #[serde(default)]
+    pub answer_class: String,
+    /// Its side of the official class split: `train` (seen by the bundled model), `val` or
+    /// `test` (unseen); `None` when the split does not list it.
+    #[serde(default)]
+    pub answer_side: Option<crate::model::Side>,
     /// The retriever's name.
     pub retriever: String,
     /// The grasper's name.

@@ -195,6 +195,33 @@ fn group_table(
     out.push_str("</tbody></table></div>");
 }
 
+/// The cluster-bootstrap intervals (by answer class) of the whole run and of each side.
+fn side_cluster_note(out: &mut String, s: &Summary) {
+    let span = |c: [f64; 2]| format!("{:.0}-{:.0}%", 100.0 * c[0], 100.0 * c[1]);
+    let _ = write!(
+        out,
+        "<div class=\"panel wide\"><h3>Cluster-bootstrap 95% intervals (resampling answer classes)</h3>\
+         <table><thead><tr><th>answers</th><th class=\"n\">classes</th><th>top-1</th>\
+         <th>end-to-end</th></tr></thead><tbody>"
+    );
+    let rows = s
+        .by_answer_side
+        .iter()
+        .map(|(k, v)| (k.as_str(), &v.cluster))
+        .chain(std::iter::once(("all", &s.cluster)));
+    for (k, c) in rows {
+        let _ = write!(
+            out,
+            "<tr><td class=\"key\">{}</td><td class=\"n\">{}</td><td>{}</td><td>{}</td></tr>",
+            esc(k),
+            c.clusters,
+            span(c.retrieval_top1_ci95),
+            span(c.end_to_end_success_ci95)
+        );
+    }
+    out.push_str("</tbody></table></div>");
+}
+
 /// A reason → count table with share bars.
 fn count_table(
     out: &mut String,
@@ -539,6 +566,19 @@ fn report_html(run_dir: &Path, s: &Summary, records: &[EpisodeRecord]) -> String
     h.push_str("</section>");
 
     h.push_str("<h2>Breakdown</h2><section class=\"grid\">");
+    let sides: BTreeMap<String, GroupStats> = s
+        .by_answer_side
+        .iter()
+        .map(|(k, v)| (k.clone(), v.stats.clone()))
+        .collect();
+    group_table(
+        &mut h,
+        "By side of the answer's class (official split; test = unseen in training)",
+        "answers",
+        &sides,
+        None,
+    );
+    side_cluster_note(&mut h, s);
     group_table(&mut h, "By verb", "verb", &s.by_verb, Some("verb"));
     group_table(
         &mut h,

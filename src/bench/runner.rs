@@ -12,7 +12,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::assets::{ObjectLibrary, RobotModel};
-use crate::model::{bundled_model_dir, fnv1a};
+use crate::model::{Split, bundled_model_dir, fnv1a};
 use crate::render::{AdapterChoice, CropConfig, CropMode, RenderConfig, Renderer};
 use crate::scene::{Scene, load_scene};
 
@@ -20,7 +20,8 @@ use super::builtin::{
     EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
 };
 use super::episode::{
-    EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes, run_episode,
+    AnswerRule, Answers, EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes,
+    run_episode,
 };
 use super::error::BenchError;
 use super::external::ExternalRetriever;
@@ -110,6 +111,11 @@ pub struct BenchConfig {
     pub adapter: AdapterChoice,
     /// Level of detail of the drawn meshes ([`RenderConfig::with_lod_error_m`]), metres.
     pub lod_error_m: f32,
+    /// The class split records name the answer's side by (the official one; `None`: sides
+    /// are not recorded and `answers` must be `any`).
+    pub split: Option<Split>,
+    /// Which classes may be asked for.
+    pub answers: Answers,
 }
 
 /// The default suite: every scene in the crate's `scenes/` folder, by name.
@@ -126,7 +132,8 @@ pub fn default_suite() -> Result<Vec<PathBuf>, BenchError> {
 
 impl BenchConfig {
     /// The defaults of `handme bench` with no arguments: the default suite, the bundled
-    /// model, seed 0, one job per core, 64 px masked crops (the model's input), `out`.
+    /// model, seed 0, one job per core, 64 px masked crops (the model's input), answers of
+    /// the official split's `test` classes, `out`.
     pub fn defaults(out: PathBuf) -> Result<Self, BenchError> {
         Ok(Self {
             scenes: default_suite()?,
@@ -146,8 +153,40 @@ impl BenchConfig {
             keep_frames: false,
             adapter: AdapterChoice::FromEnv,
             lod_error_m: RenderConfig::default().lod_error_m,
+            split: Some(official_split()?),
+            answers: Answers::Test,
         })
     }
+}
+
+/// The official class split of the bundled object library.
+fn official_split() -> Result<Split, BenchError> {
+    let lib = ObjectLibrary::bundled().map_err(|e| BenchError::Scene {
+        file: ObjectLibrary::bundled_dir().display().to_string(),
+        message: e.to_string(),
+    })?;
+    let path = crate::model::official_split_path(lib.dir());
+    crate::model::SplitFile::load(&path, &crate::model::class_records(&lib))
+        .map(|f| f.split)
+        .map_err(|e| BenchError::Scene {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })
+}
+
+/// The answer rule of a run; `answers` other than `any` need a split.
+fn answer_rule(cfg: &BenchConfig) -> Result<AnswerRule<'_>, BenchError> {
+    if cfg.answers != Answers::Any && cfg.split.is_none() {
+        return Err(BenchError::InvalidArgument {
+            field: "answers".into(),
+            value: format!("{:?}", cfg.answers).to_lowercase(),
+            expected: "`any` when the run has no class split".into(),
+        });
+    }
+    Ok(AnswerRule {
+        split: cfg.split.as_ref(),
+        answers: cfg.answers,
+    })
 }
 
 /// FNV-1a of bytes, as a hex digest of files in the manifest.
@@ -206,6 +245,16 @@ pub struct Manifest {
     /// drew: every mesh as loaded).
     #[serde(default)]
     pub lod_error_m: f32,
+    /// Which classes episodes ask for.
+    #[serde(default)]
+    pub answers: Answers,
+    /// The class split the answers' sides come from.
+    #[serde(default)]
+    pub split: Option<Split>,
+    /// Scenes left out because none of their verbs can be asked for with answers of the
+    /// `answers` side: scene name → why.
+    #[serde(default)]
+    pub skipped_scenes: BTreeMap<String, String>,
 }
 
 impl Manifest {
@@ -255,7 +304,10 @@ pub fn load_suite(cfg: &BenchConfig, lib: &ObjectLibrary) -> Result<Suite, Bench
     let mut episodes = Vec::new();
     let mut mscenes = Vec::new();
     let mut names = BTreeSet::new();
-    for (i, path) in cfg.scenes.iter().enumerate() {
+    let rule = answer_rule(cfg)?;
+    let mut skipped = BTreeMap::new();
+    for path in &cfg.scenes {
+        let i = scenes.len();
         let scene = load_scene(path).map_err(|e| BenchError::Scene {
             file: path.display().to_string(),
             message: e.to_string(),
@@ -270,7 +322,14 @@ pub fn load_suite(cfg: &BenchConfig, lib: &ObjectLibrary) -> Result<Suite, Bench
             });
         }
         let count = cfg.episodes_per_scene.unwrap_or(scene.episodes.count);
-        let planned = plan_scene_episodes(&scene, i, lib, cfg.seed, count, episodes.len())?;
+        let planned =
+            match plan_scene_episodes(&scene, i, lib, cfg.seed, count, episodes.len(), &rule) {
+                Err(BenchError::NoAnswer { message, .. }) if cfg.answers != Answers::Any => {
+                    skipped.insert(scene.name.clone(), message);
+                    continue;
+                }
+                other => other?,
+            };
         let bytes = std::fs::read(path).map_err(|e| BenchError::io(path, e))?;
         mscenes.push(ManifestScene {
             name: scene.name.clone(),
@@ -311,7 +370,25 @@ pub fn load_suite(cfg: &BenchConfig, lib: &ObjectLibrary) -> Result<Suite, Bench
         shard: cfg.shard,
         scans: lib.scan_classes(),
         lod_error_m: cfg.lod_error_m,
+        answers: cfg.answers,
+        split: cfg.split.clone(),
+        skipped_scenes: skipped,
     };
+    if episodes.is_empty() && !manifest.skipped_scenes.is_empty() {
+        let why: Vec<String> = manifest
+            .skipped_scenes
+            .iter()
+            .map(|(k, v)| format!("{k}: {v}"))
+            .collect();
+        return Err(BenchError::InvalidArgument {
+            field: "--answers".into(),
+            value: format!("{:?}", cfg.answers).to_lowercase(),
+            expected: format!(
+                "scenes with a class of that side to ask for (or --answers any); {}",
+                why.join("; ")
+            ),
+        });
+    }
     Ok(Suite {
         scenes,
         robots,

@@ -48,6 +48,32 @@ pub struct BenchArgs {
     pub adapter: Option<String>,
     /// Level of detail of the drawn meshes, metres.
     pub lod_error_m: f32,
+    /// Which side of the official class split episodes ask for.
+    pub answers: AnswersArg,
+}
+
+/// `--answers`: the side of the official class split whose classes episodes ask for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AnswersArg {
+    /// Test classes only, unseen by the bundled model (the headline, like the paper's).
+    Test,
+    /// Training classes only (seen by the bundled model).
+    Train,
+    /// Validation classes only.
+    Val,
+    /// Any class: seen and unseen answers mixed (reported apart in the summary).
+    Any,
+}
+
+impl From<AnswersArg> for bench::Answers {
+    fn from(a: AnswersArg) -> Self {
+        match a {
+            AnswersArg::Test => bench::Answers::Test,
+            AnswersArg::Train => bench::Answers::Train,
+            AnswersArg::Val => bench::Answers::Val,
+            AnswersArg::Any => bench::Answers::Any,
+        }
+    }
 }
 
 /// Bad options, scenes and folders are the user's errors; the rest are handme's.
@@ -55,6 +81,7 @@ fn bench_error(e: BenchError) -> CliError {
     match e {
         BenchError::InvalidArgument { .. }
         | BenchError::Scene { .. }
+        | BenchError::NoAnswer { .. }
         | BenchError::Malformed { .. }
         | BenchError::Policy { .. } => CliError::user(e),
         _ => CliError::internal(e),
@@ -147,6 +174,8 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
         _ => AdapterChoice::FromEnv,
     };
     let lib = super::library_with_scans(args.assets.as_deref(), None)?;
+    cfg.split = Some(super::split::official_split(&lib)?.split);
+    cfg.answers = args.answers.into();
 
     let tty = std::io::stderr().is_terminal();
     let tally = Mutex::new((0usize, 0usize, 0usize));

@@ -8,6 +8,7 @@ mod output;
 mod perf;
 mod render;
 mod robot;
+mod split;
 mod validate;
 
 use std::path::PathBuf;
@@ -90,6 +91,19 @@ enum Command {
     /// List the object classes (nouns, verbs, source, size); `--check` builds and checks each.
     Objects {
         /// Build every class and report any that fail a check (exit 1 if one does).
+        #[arg(long)]
+        check: bool,
+    },
+    /// The official class split (objects/splits/v1.toml): sides, head-noun groups, verb
+    /// twins, checks; `--seed N` draws the same procedure's split for another seed.
+    Split {
+        /// Draw the split of this seed (cross-validation) instead of reading the file.
+        #[arg(long, value_name = "N")]
+        seed: Option<u64>,
+        /// Write the drawn split (of --seed, else of the file's own seed) as the official file.
+        #[arg(long)]
+        write: bool,
+        /// Also check that the procedure reproduces the file from its seed (exit 1 if not).
         #[arg(long)]
         check: bool,
     },
@@ -204,6 +218,10 @@ enum Command {
         /// unseen, unseen-nouns or ycb (real scans; needs --assets).
         #[arg(long)]
         split: handme::model::EvalSplit,
+        /// Which held-out side of the model's class split to evaluate: test (once per frozen
+        /// config) or val (for choosing configs).
+        #[arg(long, value_enum, default_value = "test")]
+        side: model::SideArg,
         /// Independent runs averaged.
         #[arg(long, default_value_t = 5)]
         runs: usize,
@@ -261,6 +279,11 @@ enum Command {
         /// Keep every episode's rgb.png and depth.png (always kept for external policies).
         #[arg(long)]
         keep_frames: bool,
+        /// Which classes episodes ask for, by their side of the official class split
+        /// (objects/splits/v1.toml): test (unseen by the bundled model; the default), train,
+        /// val or any.
+        #[arg(long, value_enum, default_value = "test")]
+        answers: bench::AnswersArg,
         /// Graphics adapter: a substring of its name (default: HANDME_ADAPTER, else the best).
         #[arg(long, value_name = "SUBSTR")]
         adapter: Option<String>,
@@ -319,6 +342,9 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
     match cli.command {
         Command::Objects { check } => objects::run(check, cli.assets.as_deref()),
         Command::Validate { paths } => validate::run(&paths),
+        Command::Split { seed, write, check } => {
+            split::run(&split::SplitArgs { seed, write, check })
+        }
         Command::Perf {
             scene,
             steps,
@@ -383,6 +409,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Eval {
             model: dir,
             split,
+            side,
             runs,
             seed,
             sheet,
@@ -392,6 +419,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             model::EvalArgs {
                 model: dir,
                 split,
+                side: side.into(),
                 runs,
                 seed,
                 sheet,
@@ -415,6 +443,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             crop_mode,
             keep_frames,
             adapter,
+            answers,
         } => bench::run(&bench::BenchArgs {
             scenes,
             episodes,
@@ -432,6 +461,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             adapter,
             lod_error_m,
             assets: cli.assets.clone(),
+            answers,
         }),
         Command::Merge { dirs, out } => bench::merge(&dirs, &out),
         Command::Retrieve {

@@ -10,11 +10,30 @@ use serde_json::{Value, json};
 use handme::assets::{discover_ycb, ycb_root};
 use handme::model::{
     ClassRecord, CropSource, EmbeddingModel, EvalConfig, EvalSplit, ModelError, Progress,
-    RenderedCrops, Split, TrainConfig, YcbScanCrops, bundled_model_dir, class_records,
-    default_crop_cache_dir, evaluate, load_train_config, train, write_contact_sheet,
+    RenderedCrops, Side, Split, TrainConfig, YcbScanCrops, bundled_model_dir, class_records,
+    default_crop_cache_dir, evaluate, load_model_split, load_train_config, train,
+    write_contact_sheet,
 };
 
 use super::{CliError, Outcome, library};
+
+/// The held-out side `eval` evaluates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SideArg {
+    /// The test classes: once per frozen config.
+    Test,
+    /// The validation classes: for choosing configs and epochs.
+    Val,
+}
+
+impl From<SideArg> for Side {
+    fn from(s: SideArg) -> Side {
+        match s {
+            SideArg::Test => Side::Test,
+            SideArg::Val => Side::Val,
+        }
+    }
+}
 
 /// Which YCB scans the `ycb` split evaluates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -57,6 +76,10 @@ pub fn train_cmd(
     )
     .map_err(crop_error)?;
     let classes = crops.class_records();
+    let split = match config.seeded_split(&classes).map_err(CliError::user)? {
+        Some(s) => s,
+        None => super::split::official_split(&library()?)?.split,
+    };
     let tty = std::io::stderr().is_terminal();
     let start = Instant::now();
     let progress = |p: Progress| {
@@ -93,7 +116,7 @@ pub fn train_cmd(
                     let _ = write!(err, "\r");
                 }
                 let val = m.val_top1.map_or(String::new(), |v| {
-                    format!(" held-out top-1 {:.1}%", 100.0 * v)
+                    format!(" val top-1 {:.1}% ({} tasks)", 100.0 * v, m.val_tasks)
                 });
                 let _ = writeln!(
                     err,
@@ -109,13 +132,13 @@ pub fn train_cmd(
             _ => {}
         }
     };
-    let summary = train(&config, &classes, &crops, &out, progress).map_err(model_error)?;
+    let summary = train(&config, &classes, &split, &crops, &out, progress).map_err(model_error)?;
     let seconds = start.elapsed().as_secs_f64();
     let mut j = serde_json::to_value(&summary).map_err(CliError::internal)?;
     j["seconds"] = json!(seconds);
     let text = format!(
         "trained {} epochs ({} steps, {} pairs an epoch) in {:.0} s at {:.0} pairs/s\n\
-         loss {:.4} -> {:.4}; held-out top-1 {}\nmodel written to {}",
+         loss {:.4} -> {:.4}; validation top-1 {}\nmodel written to {}",
         summary.epochs,
         summary.steps,
         summary.train_pairs,
@@ -131,25 +154,34 @@ pub fn train_cmd(
     Ok(Outcome::ok(j, text))
 }
 
-/// The classes and crop source of one evaluation split.
+/// What one evaluation runs on: the evaluated classes, the model's training classes and the
+/// crop source.
+struct EvalSource {
+    classes: Vec<ClassRecord>,
+    train: Vec<ClassRecord>,
+    crops: Box<dyn CropSource>,
+}
+
+/// The classes and crop source of one evaluation split on one held-out side.
 fn split_source(
     dir: &Path,
-    split: EvalSplit,
+    args: &EvalArgs,
     assets: Option<&Path>,
-    ycb_classes: YcbClasses,
     cache: PathBuf,
     size_px: u32,
-) -> Result<(Vec<ClassRecord>, Box<dyn CropSource>), CliError> {
+) -> Result<EvalSource, CliError> {
     let config = load_train_config(dir).map_err(model_error)?;
-    let split_file = Split::load(&dir.join("split.json")).map_err(model_error)?;
+    let split_file = load_model_split(dir).map_err(model_error)?;
     let lib = library()?;
     let all = class_records(&lib);
-    match split {
+    let train = Split::select(&split_file.train, &all).map_err(CliError::user)?;
+    let side_ids = split_file.ids(args.side);
+    let (classes, crops) = match args.split {
         EvalSplit::Unseen | EvalSplit::UnseenNouns => {
-            let test = Split::select(&split_file.test, &all).map_err(CliError::user)?;
+            let test = Split::select(side_ids, &all).map_err(CliError::user)?;
             let crops = RenderedCrops::new(lib, config.crops.clone(), size_px, Some(cache))
                 .map_err(crop_error)?;
-            Ok((test, Box::new(crops)))
+            (test, Box::new(crops) as Box<dyn CropSource>)
         }
         EvalSplit::Ycb => {
             let assets = assets.ok_or_else(|| {
@@ -166,7 +198,7 @@ fn split_source(
             let ids: Vec<String> = crops
                 .class_ids()
                 .into_iter()
-                .filter(|id| ycb_classes == YcbClasses::All || split_file.test.contains(id))
+                .filter(|id| args.ycb_classes == YcbClasses::All || side_ids.contains(id))
                 .collect();
             let classes = Split::select(&ids, &all).map_err(CliError::user)?;
             if classes.len() < 5 {
@@ -175,16 +207,21 @@ fn split_source(
                      try --ycb-classes all",
                     root.display(),
                     classes.len(),
-                    if ycb_classes == YcbClasses::HeldOut {
-                        " held out of training"
+                    if args.ycb_classes == YcbClasses::HeldOut {
+                        " on the held-out side"
                     } else {
                         ""
                     }
                 )));
             }
-            Ok((classes, Box::new(crops)))
+            (classes, Box::new(crops) as Box<dyn CropSource>)
         }
-    }
+    };
+    Ok(EvalSource {
+        classes,
+        train,
+        crops,
+    })
 }
 
 /// The arguments of `eval`.
@@ -194,6 +231,8 @@ pub struct EvalArgs {
     pub model: Option<PathBuf>,
     /// The split.
     pub split: EvalSplit,
+    /// The held-out side of the model's class split.
+    pub side: Side,
     /// Runs.
     pub runs: usize,
     /// Seed of the tasks.
@@ -212,14 +251,22 @@ pub fn eval_cmd(args: EvalArgs, assets: Option<&Path>) -> Result<Outcome, CliErr
     let model = EmbeddingModel::load(&dir).map_err(model_error)?;
     let size = model.config().image.image_size as u32;
     let cache = args.cache.clone().unwrap_or_else(default_crop_cache_dir);
-    let (classes, crops) = split_source(&dir, args.split, assets, args.ycb_classes, cache, size)?;
+    let src = split_source(&dir, &args, assets, cache, size)?;
+    let classes = src.classes;
     let config = EvalConfig::new()
         .with_runs(args.runs)
         .with_seed(args.seed)
         .with_examples(if args.sheet.is_some() { 6 } else { 0 });
     let start = Instant::now();
-    let report =
-        evaluate(&model, args.split, &classes, crops.as_ref(), &config).map_err(model_error)?;
+    let report = evaluate(
+        &model,
+        args.split,
+        &classes,
+        &src.train,
+        src.crops.as_ref(),
+        &config,
+    )
+    .map_err(model_error)?;
     if let Some(sheet) = &args.sheet {
         write_contact_sheet(&report.examples, sheet).map_err(CliError::user)?;
     }
@@ -227,6 +274,7 @@ pub fn eval_cmd(args: EvalArgs, assets: Option<&Path>) -> Result<Outcome, CliErr
     j["model"] = json!(dir.display().to_string());
     j["classes"] = json!(classes.iter().map(|c| c.id.clone()).collect::<Vec<_>>());
     j["seed"] = json!(args.seed);
+    j["side"] = json!(args.side);
     j["seconds"] = json!(start.elapsed().as_secs_f64());
     if args.split == EvalSplit::Ycb {
         j["ycb_classes"] = json!(match args.ycb_classes {
@@ -238,10 +286,11 @@ pub fn eval_cmd(args: EvalArgs, assets: Option<&Path>) -> Result<Outcome, CliErr
         j["sheet"] = json!(s.display().to_string());
     }
     let mut text = format!(
-        "split {} ({} classes, {} tasks a run, {} runs)\n\
+        "split {} on the {} side ({} classes, {} tasks a run, {} runs)\n\
          top-1 {:.1}% ± {:.1}   top-2 {:.1}% ± {:.1}   (random {:.0}% / {:.0}%)\n\n\
          {:<14} {:>6} {:>7} {:>7}\n",
         report.split,
+        args.side,
         classes.len(),
         report.tasks,
         report.runs,
@@ -265,7 +314,34 @@ pub fn eval_cmd(args: EvalArgs, assets: Option<&Path>) -> Result<Outcome, CliErr
             100.0 * row.top2
         ));
     }
+    text.push_str(&eval_footer(&report));
     Ok(Outcome::ok(j, text))
+}
+
+/// The lines under the per-verb table: excluded pairs and the verb-twin breakdown.
+fn eval_footer(report: &handme::model::EvalReport) -> String {
+    let pct = |x: Option<f64>| x.map_or("n/a".to_string(), |v| format!("{:.1}%", 100.0 * v));
+    let mut text = format!(
+        "\ntop-1 with an identical-verb-set training twin {} ({} tasks), without {} ({} tasks)\n",
+        pct(report.top1_with_twin),
+        report.tasks_with_twin,
+        pct(report.top1_without_twin),
+        report.tasks_without_twin
+    );
+    if report.uncovered_pairs > 0 {
+        text.push_str(&format!(
+            "excluded: {} (class, verb) pairs whose verb no training class affords ({})\n",
+            report.uncovered_pairs,
+            report.uncovered_verbs.join(", ")
+        ));
+    }
+    if report.known_noun_pairs > 0 {
+        text.push_str(&format!(
+            "excluded: {} pairs whose class has no noun unknown to the model\n",
+            report.known_noun_pairs
+        ));
+    }
+    text
 }
 
 /// Runs `retrieve`.

@@ -37,6 +37,7 @@ impl From<Diagnostic> for Row {
 enum Kind {
     Scene,
     ObjectClass,
+    ClassSplit,
     Robot,
     Mesh,
 }
@@ -47,10 +48,11 @@ fn kind_of(path: &Path) -> Option<Kind> {
         "urdf" => Some(Kind::Robot),
         "obj" | "stl" => Some(Kind::Mesh),
         "toml" => {
-            let in_objects = path
-                .parent()
-                .and_then(|p| p.file_name())
-                .is_some_and(|n| n == "objects");
+            let parent = path.parent().and_then(|p| p.file_name());
+            let in_objects = parent.is_some_and(|n| n == "objects");
+            if parent.is_some_and(|n| n == "splits") {
+                return Some(Kind::ClassSplit);
+            }
             Some(if in_objects {
                 Kind::ObjectClass
             } else {
@@ -165,6 +167,41 @@ fn check_scene_file(path: &Path, base_ctx: &SceneContext, rows: &mut Vec<Row>) {
     rows.extend(scene::check_scene(&scene, &ctx).into_iter().map(Row::from));
 }
 
+/// A class split file (`objects/splits/*.toml`), against the object library of its folder's
+/// parent (the bundled library when that is not a class folder).
+fn check_split_file(path: &Path, rows: &mut Vec<Row>) {
+    let dir = path.parent().and_then(Path::parent).map(Path::to_path_buf);
+    let lib = dir
+        .and_then(|d| assets::ObjectLibrary::load_dir(&d).ok())
+        .map_or_else(assets::ObjectLibrary::bundled, Ok);
+    let lib = match lib {
+        Ok(l) => l,
+        Err(e) => return rows.extend(object_rows(&e, path)),
+    };
+    let classes = handme::model::class_records(&lib);
+    match handme::model::SplitFile::load(path, &classes) {
+        Ok(f) => rows.extend(
+            f.split
+                .problems(&classes)
+                .into_iter()
+                .map(|m| whole_file(path, m)),
+        ),
+        Err(handme::model::ModelError::SplitFile {
+            line,
+            column,
+            message,
+            ..
+        }) => rows.push(Row {
+            file: path.display().to_string(),
+            line,
+            column,
+            field: String::new(),
+            message,
+        }),
+        Err(e) => rows.push(whole_file(path, e.to_string())),
+    }
+}
+
 /// Runs `validate`.
 pub fn run(paths: &[PathBuf]) -> Result<Outcome, CliError> {
     if paths.is_empty() {
@@ -190,6 +227,7 @@ pub fn run(paths: &[PathBuf]) -> Result<Outcome, CliError> {
                     Err(e) => rows.extend(object_rows(&e, file)),
                 }
             }
+            Some(Kind::ClassSplit) => check_split_file(file, &mut rows),
             Some(Kind::Robot) => {
                 if let Err(e) = assets::load_robot(file, &PackagePath::from_env()) {
                     rows.push(urdf_row(&e, file));

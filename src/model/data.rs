@@ -1,8 +1,7 @@
-//! Training data: object classes, the class-level train/test split, and command–crop pairs
+//! Training data: object classes and command–crop pairs
 //! (half positive: the class affords the command's verb; half negative: it does not).
 
 use std::collections::BTreeSet;
-use std::path::Path;
 
 use burn::config::Config;
 use rand::{RngExt, SeedableRng};
@@ -10,8 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::ModelError;
-use super::error::{read_json, write_json};
-use crate::lang::{TemplateKind, TemplateRole, Vocab, render_command, templates};
+use crate::lang::{TemplateKind, TemplateRole, Vocab, render_command, templates, tokenize};
 
 /// An object class as the model sees it: an id, the nouns that name it, the verbs it affords.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -30,16 +28,6 @@ impl ClassRecord {
     pub fn affords(&self, verb: &str) -> bool {
         self.verbs.iter().any(|v| v == verb)
     }
-}
-
-/// A class-level split: no class is on both sides.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Split {
-    /// Training class ids, sorted.
-    pub train: Vec<String>,
-    /// Held-out (test) class ids, sorted.
-    pub test: Vec<String>,
 }
 
 /// Fisher–Yates shuffle from our own RNG calls (stable across `rand` releases).
@@ -65,106 +53,6 @@ pub(crate) fn sub_seed(seed: u64, stream: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
-}
-
-impl Split {
-    /// Splits `classes` by class: the ids are sorted, shuffled from `seed`, and the first
-    /// `round(train_fraction * n)` (at least 1, and at most `n - 1` when `n >= 2`) train.
-    pub fn new(
-        classes: &[ClassRecord],
-        train_fraction: f64,
-        seed: u64,
-    ) -> Result<Self, ModelError> {
-        if !(train_fraction > 0.0 && train_fraction < 1.0) {
-            return Err(ModelError::Config {
-                field: "train_fraction".into(),
-                value: train_fraction.to_string(),
-                expected: "a fraction strictly between 0 and 1".into(),
-            });
-        }
-        let mut ids: Vec<String> = classes.iter().map(|c| c.id.clone()).collect();
-        ids.sort();
-        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
-            return Err(ModelError::data(format!(
-                "class id `{}` appears twice: expected unique ids",
-                w[0]
-            )));
-        }
-        if ids.len() < 2 {
-            return Err(ModelError::data(format!(
-                "{} classes: a split needs at least 2",
-                ids.len()
-            )));
-        }
-        let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, 1));
-        shuffle(&mut ids, &mut rng);
-        let n = ids.len();
-        let n_train = ((train_fraction * n as f64).round() as usize).clamp(1, n - 1);
-        let mut test = ids.split_off(n_train);
-        ids.sort();
-        test.sort();
-        Ok(Self { train: ids, test })
-    }
-
-    /// The split with at most `k` of its training classes, drawn from `seed` (sorted again);
-    /// the held-out classes are unchanged, and the classes left out are on neither side.
-    pub fn with_train_subset(mut self, k: usize, seed: u64) -> Self {
-        if k < self.train.len() {
-            let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, 2));
-            shuffle(&mut self.train, &mut rng);
-            self.train.truncate(k);
-            self.train.sort();
-        }
-        self
-    }
-
-    /// Writes the split as JSON.
-    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        write_json(path, self)
-    }
-
-    /// Reads a split and checks that no class is on both sides.
-    pub fn load(path: &Path) -> Result<Self, ModelError> {
-        let split: Split = read_json(path)?;
-        if let Some(id) = split.train.iter().find(|id| split.test.contains(id)) {
-            return Err(ModelError::Json {
-                path: path.to_path_buf(),
-                line: 0,
-                column: 0,
-                message: format!(
-                    "class `{id}` is in both `train` and `test`: expected disjoint lists"
-                ),
-            });
-        }
-        Ok(split)
-    }
-
-    /// The records of `ids` among `classes`, in the order of `ids`; an id without a record is
-    /// an error.
-    pub fn select(ids: &[String], classes: &[ClassRecord]) -> Result<Vec<ClassRecord>, ModelError> {
-        ids.iter()
-            .map(|id| {
-                classes
-                    .iter()
-                    .find(|c| &c.id == id)
-                    .cloned()
-                    .ok_or_else(|| {
-                        ModelError::data(format!(
-                            "class `{id}` of the split is not among the {} classes given",
-                            classes.len()
-                        ))
-                    })
-            })
-            .collect()
-    }
-}
-
-/// The nouns of the held-out classes (lower case): these must never fill a training command.
-pub fn held_out_nouns(test_classes: &[ClassRecord]) -> BTreeSet<String> {
-    test_classes
-        .iter()
-        .flat_map(|c| c.nouns.iter().map(|n| n.to_lowercase()))
-        .collect()
 }
 
 /// How training pairs are drawn.
@@ -262,7 +150,8 @@ pub struct Pair {
 pub struct TrainingData {
     /// The training classes.
     pub classes: Vec<ClassRecord>,
-    /// Per training class, its nouns minus the held-out nouns.
+    /// Per training class, its nouns minus every phrase that contains a content token of a
+    /// held-out class's nouns ([`super::held_out_tokens`]).
     pub nouns: Vec<Vec<String>>,
     /// The vocabulary built from every training command that can be drawn.
     pub vocab: Vocab,
@@ -270,7 +159,8 @@ pub struct TrainingData {
 }
 
 impl TrainingData {
-    /// Prepares pair drawing for `train_classes`; `held_out` nouns are kept out of commands.
+    /// Prepares pair drawing for `train_classes`; a noun phrase with any of the `held_out`
+    /// tokens (content tokens of held-out classes' nouns) is kept out of commands.
     pub fn new(
         train_classes: Vec<ClassRecord>,
         held_out: &BTreeSet<String>,
@@ -319,7 +209,7 @@ impl TrainingData {
             .map(|c| {
                 c.nouns
                     .iter()
-                    .filter(|n| !held_out.contains(&n.to_lowercase()))
+                    .filter(|n| tokenize(n).iter().all(|t| !held_out.contains(t)))
                     .cloned()
                     .collect()
             })

@@ -28,6 +28,18 @@ pub enum ModelError {
         /// What is wrong and what was expected.
         message: String,
     },
+    /// A class split file does not parse, or lists a class wrongly.
+    #[error("{path}:{line}:{column}: {message}")]
+    SplitFile {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line (0 when the problem is the file as a whole).
+        line: usize,
+        /// 1-based column (0 when the problem is the file as a whole).
+        column: usize,
+        /// What is wrong and what was expected.
+        message: String,
+    },
     /// A configuration value is out of range.
     #[error("config field `{field}` = {value}: expected {expected}")]
     Config {

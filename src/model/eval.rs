@@ -2,7 +2,7 @@
 //! classes (one affords the verb, four do not), top-1 and top-2 accuracy averaged over runs
 //! with the standard error, the random baseline, and a per-verb table.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use burn::config::Config;
 use image::RgbImage;
@@ -12,9 +12,10 @@ use serde::{Deserialize, Serialize};
 
 use super::data::{choose, shuffle, sub_seed};
 use super::inference::dot;
+use super::split::{VerbTwin, content_tokens, shared_tokens, verb_twins};
 use super::training::crop_seed;
 use super::{ClassRecord, CropSource, EmbeddingModel, ModelError};
-use crate::lang::{TemplateKind, TemplateRole, UNK_ID, render_command, templates, tokenize};
+use crate::lang::{TemplateKind, TemplateRole, render_command, templates};
 
 /// Candidates per task (the paper's protocol).
 pub const CANDIDATES: usize = 5;
@@ -147,54 +148,134 @@ pub struct EvalReport {
     pub random_top2: f64,
     /// Accuracy per verb, sorted by verb.
     pub per_verb: Vec<VerbRow>,
-    /// (class, verb) pairs without a task: fewer than four classes lack the verb (or, for
-    /// `unseen-nouns`, the class has no noun).
+    /// (class, verb) pairs without a task: fewer than four classes lack the verb.
     pub skipped_pairs: usize,
-    /// For `unseen-nouns`: the fraction of tasks whose noun is entirely out of the vocabulary.
+    /// Verbs of the evaluated classes that no training class affords: their tasks cannot be
+    /// answered from training and are excluded (counted in `uncovered_pairs`).
+    pub uncovered_verbs: Vec<String>,
+    /// (class, verb) pairs excluded because no training class affords the verb.
+    pub uncovered_pairs: usize,
+    /// For `unseen-nouns`: (class, verb) pairs excluded because every noun of the class has a
+    /// content token the model's vocabulary knows.
+    pub known_noun_pairs: usize,
+    /// For `unseen-nouns`: the fraction of tasks whose noun's content tokens are all out of
+    /// the vocabulary (1.0 by construction).
     pub unknown_noun_fraction: Option<f64>,
+    /// Each evaluated class's nearest training class by verb set.
+    pub twins: Vec<VerbTwin>,
+    /// Top-1 (pooled over runs) on tasks whose answer class has a training class with the
+    /// identical verb set, and their number.
+    pub top1_with_twin: Option<f64>,
+    /// Tasks (over all runs) whose answer class has an identical-verb-set training twin.
+    pub tasks_with_twin: usize,
+    /// Top-1 (pooled over runs) on the other tasks.
+    pub top1_without_twin: Option<f64>,
+    /// Tasks (over all runs) whose answer class has no identical-verb-set training twin.
+    pub tasks_without_twin: usize,
     /// Example successes and failures (for [`super::write_contact_sheet`]); not serialised.
     #[serde(skip)]
     pub examples: Vec<EvalExample>,
 }
 
+/// Which (class, verb) pairs may become tasks, beyond the five-candidate rule.
+#[derive(Debug, Clone, Default)]
+pub struct TaskRules {
+    /// Verbs some training class affords; a pair with another verb is excluded and counted
+    /// (`None`: every verb is answerable).
+    pub trained_verbs: Option<BTreeSet<String>>,
+    /// Tokens the model knows; for `unseen-nouns`, a noun is used only when it has content
+    /// tokens and none of them is known (`None`: every noun is used).
+    pub known_tokens: Option<BTreeSet<String>>,
+}
+
+impl TaskRules {
+    /// The rules for a model trained on `train` with vocabulary `known_tokens`.
+    pub fn for_training(train: &[ClassRecord], known_tokens: BTreeSet<String>) -> Self {
+        Self {
+            trained_verbs: Some(train.iter().flat_map(|c| c.verbs.clone()).collect()),
+            known_tokens: Some(known_tokens),
+        }
+    }
+
+    fn verb_ok(&self, verb: &str) -> bool {
+        self.trained_verbs.as_ref().is_none_or(|v| v.contains(verb))
+    }
+
+    /// The nouns of `class` a noun-and-verb task may use.
+    fn nouns<'a>(&self, class: &'a ClassRecord) -> Vec<&'a String> {
+        let shared = shared_tokens();
+        class
+            .nouns
+            .iter()
+            .filter(|n| {
+                let content = content_tokens(n, &shared);
+                match &self.known_tokens {
+                    None => true,
+                    Some(known) => {
+                        !content.is_empty() && content.iter().all(|t| !known.contains(t))
+                    }
+                }
+            })
+            .collect()
+    }
+}
+
+/// The tasks of one run and the pairs left out.
+#[derive(Debug, Clone, Default)]
+pub struct TaskPlan {
+    /// The tasks.
+    pub tasks: Vec<Task>,
+    /// Pairs without four classes that lack the verb.
+    pub skipped_pairs: usize,
+    /// Pairs whose verb no training class affords.
+    pub uncovered_pairs: usize,
+    /// `unseen-nouns` pairs whose class has no unknown noun.
+    pub known_noun_pairs: usize,
+}
+
 /// The tasks of one run over `classes`, drawn from `seed`: for each class (in order) and each
-/// verb it affords (in order), a held-out phrasing of the split's kind, the class and four
-/// distinct classes that do not afford the verb, in random positions, each with a random crop
-/// index below `crops_per_class`. Returns the tasks and the number of skipped pairs.
+/// verb it affords (in order) that `rules` allow, a held-out phrasing of the split's kind, the
+/// class and four distinct classes that do not afford the verb, in random positions, each
+/// with a random crop index below `crops_per_class`.
 pub fn make_tasks(
     split: EvalSplit,
     classes: &[ClassRecord],
     crops_per_class: usize,
     seed: u64,
-) -> (Vec<Task>, usize) {
+    rules: &TaskRules,
+) -> TaskPlan {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let kind = match split {
         EvalSplit::UnseenNouns => TemplateKind::NounAndVerb,
         EvalSplit::Unseen | EvalSplit::Ycb => TemplateKind::VerbOnly,
     };
     let phrasings = templates(kind, TemplateRole::HeldOut);
-    let mut tasks = Vec::new();
-    let mut skipped = 0;
+    let mut plan = TaskPlan::default();
     for (p, class) in classes.iter().enumerate() {
         let mut verbs = class.verbs.clone();
         verbs.sort();
         verbs.dedup();
+        let nouns = rules.nouns(class);
         for verb in verbs {
+            if !rules.verb_ok(&verb) {
+                plan.uncovered_pairs += 1;
+                continue;
+            }
             let mut others: Vec<usize> = (0..classes.len())
                 .filter(|&k| !classes[k].affords(&verb))
                 .collect();
             let noun = match kind {
-                TemplateKind::NounAndVerb => match choose(&class.nouns, &mut rng) {
-                    Some(n) => Some(n.clone()),
+                TemplateKind::NounAndVerb => match choose(&nouns, &mut rng) {
+                    Some(n) => Some((*n).clone()),
                     None => {
-                        skipped += 1;
+                        plan.known_noun_pairs += 1;
                         continue;
                     }
                 },
                 TemplateKind::VerbOnly => None,
             };
             if others.len() < CANDIDATES - 1 {
-                skipped += 1;
+                plan.skipped_pairs += 1;
                 continue;
             }
             shuffle(&mut others, &mut rng);
@@ -208,7 +289,7 @@ pub fn make_tasks(
                 .iter()
                 .map(|_| rand::RngExt::random_range(&mut rng, 0..crops_per_class.max(1)))
                 .collect();
-            tasks.push(Task {
+            plan.tasks.push(Task {
                 command,
                 verb,
                 noun,
@@ -218,7 +299,7 @@ pub fn make_tasks(
             });
         }
     }
-    (tasks, skipped)
+    plan
 }
 
 /// Rank of the right candidate (0 = best); ties go to the earlier position, as for the
@@ -242,18 +323,53 @@ fn mean_se(xs: &[f64]) -> (f64, f64) {
     (mean, (var / n).sqrt())
 }
 
-/// Runs the protocol of `split` on `classes` (the held-out classes for `unseen` and
-/// `unseen-nouns`, the YCB classes for `ycb`) with crops from `crops`.
-///
-/// Crop embeddings are computed once per run's crops (the model is fixed), command embeddings
-/// once per distinct command.
-pub fn evaluate(
+/// Tallies of one evaluation, pooled over runs where the report pools them.
+#[derive(Default)]
+struct Tally {
+    run_top1: Vec<f64>,
+    run_top2: Vec<f64>,
+    per_verb: BTreeMap<String, (usize, usize, usize)>,
+    nouns_total: usize,
+    nouns_unknown: usize,
+    twin: (usize, usize),
+    no_twin: (usize, usize),
+    successes: Vec<EvalExample>,
+    failures: Vec<EvalExample>,
+}
+
+/// Per class, a run's crops and their embeddings.
+type RunCrops = (Vec<Vec<RgbImage>>, Vec<Vec<Vec<f32>>>);
+
+/// The crops of one run for every class and their embeddings.
+fn run_crops(
     model: &EmbeddingModel,
-    split: EvalSplit,
     classes: &[ClassRecord],
     crops: &dyn CropSource,
-    config: &EvalConfig,
-) -> Result<EvalReport, ModelError> {
+    n_crops: usize,
+    run_seed: u64,
+) -> Result<RunCrops, ModelError> {
+    let mut images = Vec::with_capacity(classes.len());
+    let mut embeds = Vec::with_capacity(classes.len());
+    for c in classes {
+        let imgs = crops
+            .crops(&c.id, n_crops, crop_seed(run_seed, &c.id, 7))
+            .map_err(|source| ModelError::Crops {
+                class_id: c.id.clone(),
+                source,
+            })?;
+        if imgs.len() != n_crops {
+            return Err(ModelError::Crops {
+                class_id: c.id.clone(),
+                source: format!("asked for {n_crops} crops, got {}", imgs.len()).into(),
+            });
+        }
+        embeds.push(model.embed_crops(&imgs)?);
+        images.push(imgs);
+    }
+    Ok((images, embeds))
+}
+
+fn check_eval_inputs(classes: &[ClassRecord], config: &EvalConfig) -> Result<(), ModelError> {
     if config.runs == 0 {
         return Err(ModelError::Config {
             field: "runs".into(),
@@ -267,130 +383,212 @@ pub fn evaluate(
             classes.len()
         )));
     }
+    Ok(())
+}
+
+/// Runs the protocol of `split` on `classes` (the held-out classes for `unseen` and
+/// `unseen-nouns`, the YCB classes for `ycb`) with crops from `crops`, for a model trained on
+/// `train` (tasks whose verb no class of `train` affords are excluded and counted; empty:
+/// every verb counts).
+///
+/// Crop embeddings are computed once per run's crops (the model is fixed), command embeddings
+/// once per distinct command.
+pub fn evaluate(
+    model: &EmbeddingModel,
+    split: EvalSplit,
+    classes: &[ClassRecord],
+    train: &[ClassRecord],
+    crops: &dyn CropSource,
+    config: &EvalConfig,
+) -> Result<EvalReport, ModelError> {
+    check_eval_inputs(classes, config)?;
+    let known: BTreeSet<String> = model.vocab().tokens().iter().cloned().collect();
+    let rules = if train.is_empty() {
+        TaskRules {
+            trained_verbs: None,
+            known_tokens: Some(known),
+        }
+    } else {
+        TaskRules::for_training(train, known)
+    };
+    let twins = verb_twins(classes, train);
+    let has_twin: Vec<bool> = classes
+        .iter()
+        .map(|c| twins.iter().any(|t| t.class == c.id && t.identical))
+        .collect();
     let n_crops = config.crops_per_class.max(1);
-    let mut run_top1 = Vec::new();
-    let mut run_top2 = Vec::new();
-    let mut per_verb: BTreeMap<String, (usize, usize, usize)> = BTreeMap::new();
-    let mut tasks_per_run = 0;
-    let mut skipped_pairs = 0;
-    let (mut nouns_total, mut nouns_unknown) = (0usize, 0usize);
-    let (mut successes, mut failures) = (Vec::new(), Vec::new());
+    let mut tally = Tally::default();
+    let mut plan = TaskPlan::default();
     let mut text_cache: HashMap<String, Vec<f32>> = HashMap::new();
     for run in 0..config.runs {
         let run_seed = sub_seed(config.seed, run as u64);
-        // Crops of this run, embedded once.
-        let mut images: Vec<Vec<RgbImage>> = Vec::with_capacity(classes.len());
-        let mut embeds: Vec<Vec<Vec<f32>>> = Vec::with_capacity(classes.len());
-        for c in classes {
-            let imgs = crops
-                .crops(&c.id, n_crops, crop_seed(run_seed, &c.id, 7))
-                .map_err(|source| ModelError::Crops {
-                    class_id: c.id.clone(),
-                    source,
-                })?;
-            if imgs.len() != n_crops {
-                return Err(ModelError::Crops {
-                    class_id: c.id.clone(),
-                    source: format!("asked for {n_crops} crops, got {}", imgs.len()).into(),
-                });
-            }
-            embeds.push(model.embed_crops(&imgs)?);
-            images.push(imgs);
-        }
-        let (tasks, skipped) = make_tasks(split, classes, n_crops, sub_seed(run_seed, 11));
-        tasks_per_run = tasks.len();
-        skipped_pairs = skipped;
-        if tasks.is_empty() {
+        let (images, embeds) = run_crops(model, classes, crops, n_crops, run_seed)?;
+        plan = make_tasks(split, classes, n_crops, sub_seed(run_seed, 11), &rules);
+        if plan.tasks.is_empty() {
             break;
         }
         let (mut top1, mut top2) = (0usize, 0usize);
-        for task in &tasks {
-            if !text_cache.contains_key(&task.command) {
-                let e = model.embed_commands(&[&task.command])?;
-                text_cache.insert(
-                    task.command.clone(),
-                    e.into_iter().next().unwrap_or_default(),
-                );
-            }
-            let text = &text_cache[&task.command];
+        for task in &plan.tasks {
+            let text = text_embedding(model, &mut text_cache, &task.command)?;
             let scores: Vec<f32> = task
                 .candidates
                 .iter()
                 .zip(&task.crops)
-                .map(|(&c, &k)| dot(&embeds[c][k], text))
+                .map(|(&c, &k)| dot(&embeds[c][k], &text))
                 .collect();
             let r = rank(&scores, task.correct);
-            let chosen = (0..scores.len())
-                .find(|&j| rank(&scores, j) == 0)
-                .unwrap_or(0);
             top1 += usize::from(r == 0);
             top2 += usize::from(r < 2);
-            let row = per_verb.entry(task.verb.clone()).or_default();
-            row.0 += 1;
-            row.1 += usize::from(r == 0);
-            row.2 += usize::from(r < 2);
-            if let Some(noun) = &task.noun {
-                nouns_total += 1;
-                nouns_unknown +=
-                    usize::from(tokenize(noun).iter().all(|t| model.vocab().id(t) == UNK_ID));
-            }
-            let keep = if r == 0 {
-                &mut successes
-            } else {
-                &mut failures
-            };
-            if keep.len() < config.examples {
-                keep.push(EvalExample {
-                    command: task.command.clone(),
-                    verb: task.verb.clone(),
-                    candidates: task
-                        .candidates
-                        .iter()
-                        .map(|&c| classes[c].id.clone())
-                        .collect(),
-                    crops: task
-                        .candidates
-                        .iter()
-                        .zip(&task.crops)
-                        .map(|(&c, &k)| images[c][k].clone())
-                        .collect(),
-                    scores,
-                    correct: task.correct,
-                    chosen,
-                });
-            }
+            tally.count_task(task, r, has_twin[task.candidates[task.correct]], &rules);
+            tally.keep_example(task, scores, r, classes, &images, config.examples);
         }
-        run_top1.push(top1 as f64 / tasks.len() as f64);
-        run_top2.push(top2 as f64 / tasks.len() as f64);
+        tally.run_top1.push(top1 as f64 / plan.tasks.len() as f64);
+        tally.run_top2.push(top2 as f64 / plan.tasks.len() as f64);
     }
-    let (top1, top1_se, top2, top2_se) = if run_top1.is_empty() {
-        (0.0, 0.0, 0.0, 0.0)
-    } else {
-        let (a, b) = mean_se(&run_top1);
-        let (c, d) = mean_se(&run_top2);
-        (a, b, c, d)
-    };
-    Ok(EvalReport {
-        split: split.name().to_string(),
-        runs: run_top1.len(),
-        tasks: tasks_per_run,
-        top1,
-        top1_se,
-        top2,
-        top2_se,
-        random_top1: 1.0 / CANDIDATES as f64,
-        random_top2: 2.0 / CANDIDATES as f64,
-        per_verb: per_verb
-            .into_iter()
-            .map(|(verb, (n, a, b))| VerbRow {
-                verb,
-                tasks: n,
-                top1: a as f64 / n as f64,
-                top2: b as f64 / n as f64,
-            })
-            .collect(),
-        skipped_pairs,
-        unknown_noun_fraction: (nouns_total > 0).then(|| nouns_unknown as f64 / nouns_total as f64),
-        examples: successes.into_iter().chain(failures).collect(),
-    })
+    Ok(tally.report(split, &plan, rules.trained_verbs.as_ref(), classes, twins))
+}
+
+fn text_embedding(
+    model: &EmbeddingModel,
+    cache: &mut HashMap<String, Vec<f32>>,
+    command: &str,
+) -> Result<Vec<f32>, ModelError> {
+    if let Some(e) = cache.get(command) {
+        return Ok(e.clone());
+    }
+    let e = model
+        .embed_commands(&[command])?
+        .into_iter()
+        .next()
+        .unwrap_or_default();
+    cache.insert(command.to_string(), e.clone());
+    Ok(e)
+}
+
+fn rate((hits, n): (usize, usize)) -> Option<f64> {
+    (n > 0).then(|| hits as f64 / n as f64)
+}
+
+impl Tally {
+    fn count_task(&mut self, task: &Task, rank: usize, twin: bool, rules: &TaskRules) {
+        let row = self.per_verb.entry(task.verb.clone()).or_default();
+        row.0 += 1;
+        row.1 += usize::from(rank == 0);
+        row.2 += usize::from(rank < 2);
+        let t = if twin {
+            &mut self.twin
+        } else {
+            &mut self.no_twin
+        };
+        t.0 += usize::from(rank == 0);
+        t.1 += 1;
+        if let Some(noun) = &task.noun {
+            let shared = shared_tokens();
+            let content = content_tokens(noun, &shared);
+            self.nouns_total += 1;
+            self.nouns_unknown += usize::from(
+                !content.is_empty()
+                    && rules
+                        .known_tokens
+                        .as_ref()
+                        .is_none_or(|k| content.iter().all(|t| !k.contains(t))),
+            );
+        }
+    }
+
+    fn keep_example(
+        &mut self,
+        task: &Task,
+        scores: Vec<f32>,
+        rank: usize,
+        classes: &[ClassRecord],
+        images: &[Vec<RgbImage>],
+        limit: usize,
+    ) {
+        let keep = if rank == 0 {
+            &mut self.successes
+        } else {
+            &mut self.failures
+        };
+        if keep.len() >= limit {
+            return;
+        }
+        let chosen = (0..scores.len())
+            .find(|&j| self::rank(&scores, j) == 0)
+            .unwrap_or(0);
+        keep.push(EvalExample {
+            command: task.command.clone(),
+            verb: task.verb.clone(),
+            candidates: task
+                .candidates
+                .iter()
+                .map(|&c| classes[c].id.clone())
+                .collect(),
+            crops: task
+                .candidates
+                .iter()
+                .zip(&task.crops)
+                .map(|(&c, &k)| images[c][k].clone())
+                .collect(),
+            scores,
+            correct: task.correct,
+            chosen,
+        });
+    }
+
+    fn report(
+        self,
+        split: EvalSplit,
+        plan: &TaskPlan,
+        trained_verbs: Option<&BTreeSet<String>>,
+        classes: &[ClassRecord],
+        twins: Vec<VerbTwin>,
+    ) -> EvalReport {
+        let (top1, top1_se, top2, top2_se) = if self.run_top1.is_empty() {
+            (0.0, 0.0, 0.0, 0.0)
+        } else {
+            let (a, b) = mean_se(&self.run_top1);
+            let (c, d) = mean_se(&self.run_top2);
+            (a, b, c, d)
+        };
+        let uncovered_verbs: BTreeSet<String> = classes
+            .iter()
+            .flat_map(|c| c.verbs.iter())
+            .filter(|v| trained_verbs.is_some_and(|t| !t.contains(*v)))
+            .cloned()
+            .collect();
+        EvalReport {
+            split: split.name().to_string(),
+            runs: self.run_top1.len(),
+            tasks: plan.tasks.len(),
+            top1,
+            top1_se,
+            top2,
+            top2_se,
+            random_top1: 1.0 / CANDIDATES as f64,
+            random_top2: 2.0 / CANDIDATES as f64,
+            per_verb: self
+                .per_verb
+                .into_iter()
+                .map(|(verb, (n, a, b))| VerbRow {
+                    verb,
+                    tasks: n,
+                    top1: a as f64 / n as f64,
+                    top2: b as f64 / n as f64,
+                })
+                .collect(),
+            skipped_pairs: plan.skipped_pairs,
+            uncovered_verbs: uncovered_verbs.into_iter().collect(),
+            uncovered_pairs: plan.uncovered_pairs,
+            known_noun_pairs: plan.known_noun_pairs,
+            unknown_noun_fraction: (self.nouns_total > 0)
+                .then(|| self.nouns_unknown as f64 / self.nouns_total as f64),
+            twins,
+            top1_with_twin: rate(self.twin),
+            tasks_with_twin: self.twin.1,
+            top1_without_twin: rate(self.no_twin),
+            tasks_without_twin: self.no_twin.1,
+            examples: self.successes.into_iter().chain(self.failures).collect(),
+        }
+    }
 }

@@ -14,17 +14,18 @@ mod inference;
 mod model;
 mod render_crops;
 mod sheet;
+mod split;
 mod training;
 
 pub(crate) use crops::fnv1a;
 pub use crops::{CachedCrops, CropError, CropSource, SyntheticCrops, image_to_chw};
 pub use data::{
-    ClassRecord, DataConfig, Pair, Split, TrainingData, apply_colour_matrix, colour_jitter_matrix,
-    held_out_nouns,
+    ClassRecord, DataConfig, Pair, TrainingData, apply_colour_matrix, colour_jitter_matrix,
 };
 pub use error::ModelError;
 pub use eval::{
-    CANDIDATES, EvalConfig, EvalExample, EvalReport, EvalSplit, Task, VerbRow, evaluate, make_tasks,
+    CANDIDATES, EvalConfig, EvalExample, EvalReport, EvalSplit, Task, TaskPlan, TaskRules, VerbRow,
+    evaluate, make_tasks,
 };
 pub use inference::{EmbeddingModel, bundled_model_dir};
 pub use model::{ImageEncoder, ImageEncoderConfig, ModelConfig, RetrievalModel, TextEncoder};
@@ -33,6 +34,12 @@ pub use render_crops::{
     default_crop_cache_dir,
 };
 pub use sheet::write_contact_sheet;
+pub use split::{
+    FUNCTION_WORDS, SPLIT_PROCEDURE_VERSION, Side, Split, SplitFile, SplitFractions, VerbTwin,
+    content_tokens, head_noun, head_noun_groups, held_out_tokens, official_split_path,
+    shared_tokens, verb_twins,
+};
 pub use training::{
-    EpochMetrics, LrSchedule, Progress, TrainConfig, TrainSummary, load_train_config, train,
+    EpochMetrics, LrSchedule, Progress, TrainConfig, TrainSummary, load_model_split,
+    load_train_config, train,
 };

@@ -1,6 +1,7 @@
 //! The training loop: cosine embedding loss on command–crop pairs (plus an optional in-batch
-//! contrastive term), Adam, per-epoch metrics and held-out accuracy, and the files a trained
-//! model directory holds.
+//! contrastive term), Adam, per-epoch metrics and validation accuracy (on the split's `val`
+//! classes; the `test` classes are never touched here), and the files a trained model
+//! directory holds.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -22,7 +23,8 @@ use super::eval::{EvalConfig, EvalSplit, evaluate};
 use super::inference::{EmbeddingModel, encode_tokens, images_tensor, training_device};
 use super::{
     ClassRecord, CropRenderConfig, CropSource, DataConfig, ModelConfig, ModelError, Split,
-    TrainingData, apply_colour_matrix, colour_jitter_matrix, held_out_nouns, image_to_chw,
+    SplitFractions, TrainingData, apply_colour_matrix, colour_jitter_matrix, held_out_tokens,
+    image_to_chw,
 };
 use crate::lang::UNK_ID;
 
@@ -39,16 +41,19 @@ pub struct TrainConfig {
     /// the same way).
     #[config(default = "CropRenderConfig::new()")]
     pub crops: CropRenderConfig,
-    /// Seed of every random choice: split, weights, pairs, word dropout, crops (default: 0).
+    /// Seed of every random choice: weights, pairs, word dropout, crops (default: 0).
     #[config(default = 0)]
     pub seed: u64,
-    /// Seed of the class split alone, when it should differ from `seed` (to compare configs
-    /// on other splits than the bundled one, or train several models on one split; default:
-    /// none, the split follows `seed`).
+    /// The class split: none (default) is the official split (`objects/splits/v1.toml`);
+    /// `N` is the verb-stratified split drawn from seed `N` with `val_fraction` and
+    /// `test_fraction` (`handme split --seed N` prints it), for cross-validation over splits.
     pub split_seed: Option<u64>,
-    /// Fraction of classes that train; the rest are held out (default: 0.8, as in the paper).
-    #[config(default = 0.8)]
-    pub train_fraction: f64,
+    /// Fraction of classes on the validation side of a seeded split (default: 0.1).
+    #[config(default = 0.1)]
+    pub val_fraction: f64,
+    /// Fraction of classes on the test side of a seeded split (default: 0.2, as in the paper).
+    #[config(default = 0.2)]
+    pub test_fraction: f64,
     /// Train on only this many of the split's training classes, a subset drawn from the
     /// split seed (the held-out classes stay the same), to measure how accuracy grows with
     /// the size of the object library (default: none, every training class).
@@ -78,7 +83,7 @@ pub struct TrainConfig {
     /// Softmax temperature of the contrastive term, on cosines (default: 0.1).
     #[config(default = 0.1)]
     pub contrastive_temperature: f32,
-    /// Evaluation runs on the held-out classes after each epoch; 0 skips it (default: 1).
+    /// Evaluation runs on the validation classes after each epoch; 0 skips it (default: 1).
     #[config(default = 1)]
     pub eval_runs: usize,
     /// Stop after this many optimiser steps in all (for quick runs; default: none).
@@ -109,17 +114,30 @@ impl LrSchedule {
 }
 
 impl TrainConfig {
-    /// The seed the class split is drawn from: `split_seed`, or else `seed`.
-    pub fn split_seed(&self) -> u64 {
-        self.split_seed.unwrap_or(self.seed)
+    /// The fractions of a seeded split.
+    pub fn split_fractions(&self) -> SplitFractions {
+        SplitFractions {
+            val: self.val_fraction,
+            test: self.test_fraction,
+        }
+    }
+
+    /// The seeded split of `classes` this config names (`split_seed`), or `None` for the
+    /// official split (which the caller reads from its file).
+    pub fn seeded_split(&self, classes: &[ClassRecord]) -> Result<Option<Split>, ModelError> {
+        self.split_seed
+            .map(|s| Split::stratified(classes, self.split_fractions(), s))
+            .transpose()
     }
 
     /// Reads a training config from JSON. Fields left out take their defaults; an unknown
     /// field is an error naming it.
     pub fn load_file(path: &Path) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
-        let user: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| ModelError::json(path, &e))?;
+        Self::from_user_json(path, read_json_value(path)?)
+    }
+
+    /// The config of the JSON object `user` (read from `path`) over the defaults.
+    fn from_user_json(path: &Path, user: serde_json::Value) -> Result<Self, ModelError> {
         let mut merged =
             serde_json::to_value(TrainConfig::new()).map_err(|e| ModelError::json(path, &e))?;
         merge(&mut merged, &user, "", path)?;
@@ -138,6 +156,7 @@ impl TrainConfig {
         if self.epochs == 0 {
             return bad("epochs", "0".into(), "at least 1");
         }
+        self.split_fractions().validate()?;
         if self.max_train_classes == Some(0) {
             return bad("max_train_classes", "0".into(), "at least 1, or left out");
         }
@@ -285,10 +304,12 @@ pub struct EpochMetrics {
     pub pairs: usize,
     /// Training throughput (pairs per second, forward + backward + step).
     pub samples_per_s: f64,
-    /// Held-out top-1 accuracy (`unseen` split), when evaluated.
+    /// Validation top-1 accuracy (the `unseen` protocol on the `val` classes), when evaluated.
     pub val_top1: Option<f64>,
-    /// Held-out top-2 accuracy, when evaluated.
+    /// Validation top-2 accuracy, when evaluated.
     pub val_top2: Option<f64>,
+    /// Validation tasks a run.
+    pub val_tasks: usize,
     /// Wall time of the epoch, evaluation included.
     pub seconds: f64,
 }
@@ -332,15 +353,17 @@ pub struct TrainSummary {
     pub final_loss: f64,
     /// Mean loss of the first epoch.
     pub first_loss: f64,
-    /// Held-out top-1 after the last epoch, when evaluated.
+    /// Validation top-1 after the last epoch, when evaluated.
     pub val_top1: Option<f64>,
-    /// Held-out top-2 after the last epoch, when evaluated.
+    /// Validation top-2 after the last epoch, when evaluated.
     pub val_top2: Option<f64>,
     /// Mean training throughput (pairs per second).
     pub samples_per_s: f64,
     /// Training classes.
     pub train_classes: usize,
-    /// Held-out classes.
+    /// Validation classes.
+    pub val_classes: usize,
+    /// Test classes (held out; not evaluated in training).
     pub test_classes: usize,
     /// Vocabulary size.
     pub vocab_size: usize,
@@ -405,26 +428,28 @@ pub(crate) mod files {
     pub const SUMMARY: &str = "summary.json";
 }
 
-/// Trains the retrieval model on `classes` (split by class from the config's seed) with crops
-/// from `crops`, and writes to `out_dir`: `model.bpk` (weights), `model.json` (model config),
+/// Trains the retrieval model on the `train` side of `split` over `classes` with crops from
+/// `crops`, validating on its `val` side after every epoch, and writes to `out_dir`: `model.bpk` (weights), `model.json` (model config),
 /// `vocab.json`, `config.json` (resolved training config), `split.json`, `metrics.jsonl` (one
 /// line an epoch) and `summary.json`. The same config and seed give the same model on the CPU
 /// backend.
 pub fn train(
     config: &TrainConfig,
     classes: &[ClassRecord],
+    split: &Split,
     crops: &dyn CropSource,
     out_dir: &Path,
     mut progress: impl FnMut(Progress),
 ) -> Result<TrainSummary, ModelError> {
     config.validate()?;
-    let mut split = Split::new(classes, config.train_fraction, config.split_seed())?;
+    let mut split = split.clone();
     if let Some(k) = config.max_train_classes {
-        split = split.with_train_subset(k, config.split_seed());
+        split = split.with_train_subset(k, config.split_seed.unwrap_or(config.seed));
     }
     let train_classes = Split::select(&split.train, classes)?;
-    let test_classes = Split::select(&split.test, classes)?;
-    let data = TrainingData::new(train_classes, &held_out_nouns(&test_classes), &config.data)?;
+    let val_classes = Split::select(&split.val, classes)?;
+    let held_out = Split::select(&split.held_out(), classes)?;
+    let data = TrainingData::new(train_classes, &held_out_tokens(&held_out), &config.data)?;
     let mut resolved = config.clone();
     resolved.model.vocab_size = data.vocab.len();
     resolved.model.validate()?;
@@ -603,25 +628,27 @@ pub fn train(
         if epoch == 1 {
             first_loss = mean_loss;
         }
-        let (mut val_top1, mut val_top2) = (None, None);
-        if config.eval_runs > 0 {
+        let (mut val_top1, mut val_top2, mut val_tasks) = (None, None, 0);
+        if config.eval_runs > 0 && !val_classes.is_empty() {
             let scorer = EmbeddingModel::from_parts(
                 model.valid(),
                 data.vocab.clone(),
                 resolved.model.clone(),
             );
-            // Too few held-out classes for 5-candidate tasks is not a training error: the
-            // epoch is then reported without held-out accuracy.
+            // Too few validation classes for 5-candidate tasks is not a training error: the
+            // epoch is then reported without validation accuracy.
             match evaluate(
                 &scorer,
                 EvalSplit::Unseen,
-                &test_classes,
+                &val_classes,
+                &data.classes,
                 &eval_crops,
                 &eval_config,
             ) {
                 Ok(r) if r.tasks > 0 => {
                     val_top1 = Some(r.top1);
                     val_top2 = Some(r.top2);
+                    val_tasks = r.tasks;
                 }
                 Ok(_) | Err(ModelError::Data { .. }) => {}
                 Err(e) => return Err(e),
@@ -635,6 +662,7 @@ pub fn train(
             samples_per_s: done_pairs as f64 / train_s.max(1e-9),
             val_top1,
             val_top2,
+            val_tasks,
             seconds: t0.elapsed().as_secs_f64(),
         };
         let line = serde_json::to_string(&m).map_err(|e| ModelError::json(&metrics_path, &e))?;
@@ -656,6 +684,7 @@ pub fn train(
         val_top2: last.as_ref().and_then(|m| m.val_top2),
         samples_per_s: train_samples as f64 / f64::max(train_seconds, 1e-9),
         train_classes: split.train.len(),
+        val_classes: split.val.len(),
         test_classes: split.test.len(),
         vocab_size: data.vocab.len(),
         out_dir: out_dir.to_path_buf(),
@@ -668,7 +697,23 @@ pub fn train(
 /// the model was trained take their defaults (which reproduce the old behaviour), so older
 /// model directories keep loading.
 pub fn load_train_config(dir: &Path) -> Result<TrainConfig, ModelError> {
-    TrainConfig::load_file(&dir.join(files::TRAIN_CONFIG))
+    let path = dir.join(files::TRAIN_CONFIG);
+    let mut user = read_json_value(&path)?;
+    // Written before splits had a validation side; the split itself is in `split.json`.
+    if let Some(obj) = user.as_object_mut() {
+        obj.remove("train_fraction");
+    }
+    TrainConfig::from_user_json(&path, user)
+}
+
+fn read_json_value(path: &Path) -> Result<serde_json::Value, ModelError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| ModelError::json(path, &e))
+}
+
+/// Reads a model directory's `split.json`.
+pub fn load_model_split(dir: &Path) -> Result<Split, ModelError> {
+    Split::load(&dir.join(files::SPLIT))
 }
 
 #[cfg(test)]
