@@ -37,6 +37,67 @@ fn run(cfg: &BenchConfig) -> bench::RunOutput {
     bench::run(cfg, &lib, &|_, _, _| {}).unwrap()
 }
 
+/// A float that serde_json's fast, inexact parser reads one ulp off (it prints back as
+/// `97.45365320034684`); an exact parser reads it as Rust's `str::parse` does.
+const HARD_FLOAT: &str = "97.45365320034685";
+
+/// Asserts that serde_json, as handme is built, parses floats exactly (its
+/// `float_roundtrip` feature): the record comparisons below rely on it.
+fn assert_exact_float_parser() {
+    let exact: f64 = HARD_FLOAT.parse().unwrap();
+    let parsed: f64 = serde_json::from_str(HARD_FLOAT).unwrap();
+    assert_eq!(
+        parsed.to_bits(),
+        exact.to_bits(),
+        "serde_json parsed {HARD_FLOAT} as {parsed}: not an exact parser"
+    );
+}
+
+/// The first difference between two JSON values, as `path: a != b` (floats compared bit for
+/// bit), or `None` when they are equal.
+fn first_difference(path: &str, a: &Value, b: &Value) -> Option<String> {
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            keys.into_iter().find_map(|k| match (x.get(k), y.get(k)) {
+                (Some(u), Some(v)) => first_difference(&format!("{path}.{k}"), u, v),
+                (u, v) => Some(format!("{path}.{k}: {u:?} != {v:?}")),
+            })
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .find_map(|(i, (u, v))| first_difference(&format!("{path}[{i}]"), u, v)),
+        (Value::Number(x), Value::Number(y)) if x.is_f64() || y.is_f64() => {
+            let (u, v) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            (u.to_bits() != v.to_bits()).then(|| format!("{path}: {u:?} != {v:?}"))
+        }
+        _ => (a != b).then(|| format!("{path}: {a} != {b}")),
+    }
+}
+
+/// Asserts that two results files hold the same records, timing apart, value by value
+/// with an exact parser, and that the lines are the same bytes once `timing` is removed.
+fn assert_same_records(a: &Path, b: &Path) {
+    assert_exact_float_parser();
+    let (ra, rb) = (untimed(a), untimed(b));
+    assert_eq!(ra.len(), rb.len(), "{} vs {}", a.display(), b.display());
+    for (i, (x, y)) in ra.iter().zip(&rb).enumerate() {
+        if let Some(d) = first_difference(&format!("line {}", i + 1), x, y) {
+            panic!("{} and {} differ at {d}", a.display(), b.display());
+        }
+    }
+    let bytes = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .map(|l| l.split(",\"timing\":").next().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(bytes(a), bytes(b), "untimed bytes differ");
+}
+
 /// Lines of a results file with the wall-clock fields removed.
 fn untimed(path: &Path) -> Vec<Value> {
     std::fs::read_to_string(path)
@@ -140,6 +201,7 @@ fn same_seed_same_results_with_one_or_two_jobs() {
 fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     let full = tmp_dir("full");
     run(&config(&full, RetrieverSpec::Oracle, 3, 1));
+    read_back_records_are_written_again_as_the_same_bytes(&full);
 
     let cut = tmp_dir("cut");
     let cut_s = cut.to_string_lossy().to_string();
@@ -179,6 +241,7 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    // SIGKILL: no handler runs, nothing is flushed or cleaned up.
     let _ = child.kill();
     let _ = child.wait();
     let before = untimed(&results).len();
@@ -199,11 +262,8 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     resume.push("--resume");
     let (code, _, stderr) = handme(&resume);
     assert_eq!(code, 0, "{stderr}");
-    assert_eq!(
-        untimed(&results),
-        untimed(&full.join(bench::RESULTS_FILE)),
-        "resumed run differs from the uninterrupted one"
-    );
+    // The records kept from before the kill were read back and written again.
+    assert_same_records(&results, &full.join(bench::RESULTS_FILE));
     // Resuming with other settings is refused.
     let mut other: Vec<&str> = resume.clone();
     other[5] = "8";
@@ -212,6 +272,27 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     assert!(stderr.contains("seed"), "{stderr}");
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&cut);
+}
+
+/// `read_results` then `results_text` (what resume and merge do) gives back the bytes of a
+/// results file, floats whose last digit an inexact parser would change included.
+fn read_back_records_are_written_again_as_the_same_bytes(run_dir: &Path) {
+    let text = std::fs::read_to_string(run_dir.join(bench::RESULTS_FILE)).unwrap();
+    // The episode's simulated seconds (the last field before `timing`) set to HARD_FLOAT.
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let (head, tail) = lines[0].split_once(",\"timing\":").unwrap();
+    let at = head.rfind("\"sim_s\":").unwrap() + "\"sim_s\":".len();
+    lines[0] = format!("{}{HARD_FLOAT},\"timing\":{tail}", &head[..at]);
+    let file = run_dir.join("roundtrip.jsonl");
+    std::fs::write(&file, lines.join("\n") + "\n").unwrap();
+    let (records, _) = bench::read_results(&file).unwrap();
+    assert_eq!(records[0].sim_s.to_string(), HARD_FLOAT);
+    assert_eq!(
+        bench::results_text(&records).unwrap(),
+        std::fs::read_to_string(&file).unwrap(),
+        "records read back were written as other bytes"
+    );
+    std::fs::remove_file(&file).unwrap();
 }
 
 #[test]
@@ -296,9 +377,9 @@ fn merged_shards_equal_the_unsharded_run() {
     let lib_err = bench::merge(&dirs[..2], &merged).unwrap_err().to_string();
     assert!(lib_err.contains("3/3"), "{lib_err}");
     let (_, summary) = bench::merge(&dirs, &merged).unwrap();
-    assert_eq!(
-        untimed(&merged.join(bench::RESULTS_FILE)),
-        untimed(&whole.join(bench::RESULTS_FILE))
+    assert_same_records(
+        &merged.join(bench::RESULTS_FILE),
+        &whole.join(bench::RESULTS_FILE),
     );
     let strip = |s: &bench::Summary| {
         let mut v = serde_json::to_value(s).unwrap();
