@@ -295,6 +295,114 @@ fn read_back_records_are_written_again_as_the_same_bytes(run_dir: &Path) {
     std::fs::remove_file(&file).unwrap();
 }
 
+/// `handme bench` arguments for the small scene with the oracle, into `out`.
+fn oracle_args(out: &str, episodes: &str) -> Vec<String> {
+    let scene = small_scene().to_string_lossy().to_string();
+    [
+        "bench",
+        &scene,
+        "--episodes",
+        episodes,
+        "--seed",
+        "7",
+        "--retriever",
+        "oracle",
+        "--jobs",
+        "1",
+        "--out",
+        out,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+/// Waits (up to 120 s) until `path` exists or `child` has exited.
+fn wait_for_file(path: &Path, child: &mut std::process::Child) {
+    let t0 = Instant::now();
+    while !path.exists() && t0.elapsed() < Duration::from_secs(120) {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// One run per folder: a run holds `bench.lock` (its pid and host); a second `bench` into
+/// the folder exits 1 naming the first and changes nothing; the lock of a killed run is
+/// taken over; a lock of another host is never taken over.
+#[test]
+fn a_second_run_into_a_busy_folder_is_refused_and_a_killed_runs_lock_taken_over() {
+    let out = tmp_dir("lock");
+    let out_s = out.to_string_lossy().to_string();
+    let lock = out.join(bench::LOCK_FILE);
+    let busy = oracle_args(&out_s, "40");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_handme"))
+        .args(&busy)
+        .current_dir(root())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_file(&out.join(bench::MANIFEST_FILE), &mut child);
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the first run ended early"
+    );
+    let owner: bench::LockOwner =
+        serde_json::from_str(&std::fs::read_to_string(&lock).unwrap()).unwrap();
+    assert_eq!(owner.pid, child.id());
+    assert_eq!(owner.host, bench::host_name());
+
+    // A second run, fresh or resumed, is refused while the first runs.
+    let manifest = std::fs::read(out.join(bench::MANIFEST_FILE)).unwrap();
+    for extra in [None, Some("--resume")] {
+        let owned = oracle_args(&out_s, "1");
+        let mut args: Vec<&str> = owned.iter().map(String::as_str).collect();
+        args.extend(extra);
+        let (code, _, stderr) = handme(&args);
+        assert_eq!(code, 1, "{stderr}");
+        assert!(
+            stderr.contains(&format!("pid {} on host {}", owner.pid, owner.host))
+                && stderr.contains("bench.lock"),
+            "{stderr}"
+        );
+        assert_eq!(
+            std::fs::read(out.join(bench::MANIFEST_FILE)).unwrap(),
+            manifest
+        );
+    }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the first run was disturbed"
+    );
+
+    // SIGKILL leaves the lock behind; the next run sees its process is gone and takes over.
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(lock.exists(), "a killed run cannot remove its lock");
+    let owned = oracle_args(&out_s, "1");
+    let args: Vec<&str> = owned.iter().map(String::as_str).collect();
+    let (code, _, stderr) = handme(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(untimed(&out.join(bench::RESULTS_FILE)).len(), 1);
+    assert!(!lock.exists(), "a finished run removes its lock");
+
+    // A lock of another host: its process cannot be checked from here.
+    let elsewhere = bench::LockOwner {
+        pid: 1,
+        host: "elsewhere.invalid".into(),
+    };
+    std::fs::write(&lock, serde_json::to_string(&elsewhere).unwrap()).unwrap();
+    let (code, _, stderr) = handme(&args);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("pid 1 on host elsewhere.invalid"),
+        "{stderr}"
+    );
+    assert!(lock.exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn shards_are_a_partition_of_the_episodes() {
     let shards: Vec<Shard> = (1..=3)

@@ -51,6 +51,19 @@ pub enum BenchError {
         /// What failed.
         message: String,
     },
+    /// Another run writes into the run folder (its `bench.lock` names it).
+    #[error(
+        "{}: another handme bench ({owner}) is writing into this folder; wait for it to \
+         finish or use another --out (if that run is gone, remove {})",
+        path.parent().unwrap_or(path).display(),
+        path.display()
+    )]
+    Locked {
+        /// The lock file.
+        path: PathBuf,
+        /// The run that holds it: `pid N on host NAME`.
+        owner: String,
+    },
     /// Something below the benchmark failed outside an episode.
     #[error("{0}")]
     Setup(String),

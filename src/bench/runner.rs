@@ -24,6 +24,7 @@ use super::episode::{
 };
 use super::error::BenchError;
 use super::external::ExternalRetriever;
+use super::lock::{LOCK_FILE, RunLock};
 use super::metrics::{RunInfo, Summary, summarize};
 use super::policy::Retriever;
 use super::record::EpisodeRecord;
@@ -406,13 +407,9 @@ fn make_retriever(cfg: &BenchConfig) -> Result<Box<dyn Retriever>, BenchError> {
     })
 }
 
-/// Prepares the run folder: a new run clears an earlier handme run there (never a folder
-/// that is not one); a resumed run checks that its manifest matches and keeps its complete
-/// records. Returns the records kept.
-fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeRecord>, BenchError> {
-    let out = &cfg.out;
-    let results = out.join(RESULTS_FILE);
-    let man = out.join(MANIFEST_FILE);
+/// Creates the run folder if need be and takes it for this run ([`RunLock`]): one run per
+/// folder.
+fn lock_out(out: &Path) -> Result<RunLock, BenchError> {
     if out.exists() && !out.is_dir() {
         return Err(BenchError::InvalidArgument {
             field: "--out".into(),
@@ -420,6 +417,17 @@ fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeReco
             expected: "a folder (this is a file)".into(),
         });
     }
+    std::fs::create_dir_all(out).map_err(|e| BenchError::io(out, e))?;
+    RunLock::acquire(out)
+}
+
+/// Prepares the run folder (locked by this run): a new run clears an earlier handme run
+/// there (never a folder that is not one); a resumed run checks that its manifest matches
+/// and keeps its complete records. Returns the records kept.
+fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeRecord>, BenchError> {
+    let out = &cfg.out;
+    let results = out.join(RESULTS_FILE);
+    let man = out.join(MANIFEST_FILE);
     if cfg.resume && man.exists() {
         let old = Manifest::load(out)?;
         if &old != manifest {
@@ -457,8 +465,7 @@ fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeReco
     if out.is_dir() {
         let has_files = std::fs::read_dir(out)
             .map_err(|e| BenchError::io(out, e))?
-            .next()
-            .is_some();
+            .any(|e| e.is_ok_and(|e| e.file_name() != LOCK_FILE));
         if has_files && !man.exists() {
             return Err(BenchError::InvalidArgument {
                 field: "--out".into(),
@@ -494,7 +501,9 @@ fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeReco
 /// Runs the benchmark (or the shard of it that `cfg.shard` names) into `cfg.out`, calling
 /// `progress` after each episode. Episodes already in the folder are skipped when
 /// `cfg.resume`. At the end `results.jsonl` holds every record of the folder sorted by
-/// index (the same bytes, timing apart, whatever `jobs`, interruptions and resumes).
+/// index (the same bytes, timing apart, whatever `jobs`, interruptions and resumes). The
+/// folder is locked while the run lasts (`bench.lock`): a folder another live run holds is
+/// [`BenchError::Locked`].
 pub fn run(
     cfg: &BenchConfig,
     lib: &ObjectLibrary,
@@ -516,6 +525,8 @@ pub fn run(
         });
     }
     let suite = load_suite(cfg, lib)?;
+    // Held until the run returns; a killed run's lock is taken over by the next.
+    let _lock = lock_out(&cfg.out)?;
     let kept = prepare_out(cfg, &suite.manifest)?;
     let manifest_text = serde_json::to_string_pretty(&suite.manifest)
         .map_err(|e| BenchError::Setup(e.to_string()))?;

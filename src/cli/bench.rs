@@ -56,7 +56,8 @@ fn bench_error(e: BenchError) -> CliError {
         BenchError::InvalidArgument { .. }
         | BenchError::Scene { .. }
         | BenchError::Malformed { .. }
-        | BenchError::Policy { .. } => CliError::user(e),
+        | BenchError::Policy { .. }
+        | BenchError::Locked { .. } => CliError::user(e),
         _ => CliError::internal(e),
     }
 }
@@ -218,14 +219,16 @@ pub fn merge(dirs: &[PathBuf], out: &std::path::Path) -> Result<Outcome, CliErro
 }
 
 /// On Ctrl-C or SIGTERM (a scheduler preempting the job), ends every external policy
-/// process (they lead their own process groups, so the signal does not reach them), says how
-/// to continue, and exits 130. Finished episodes are already in `results.jsonl`; `--resume`
-/// drops a half-written last line and runs the rest. A handler that cannot be installed
-/// (one is already set) leaves the default behaviour.
+/// process (they lead their own process groups, so the signal does not reach them), removes
+/// the folder's `bench.lock`, says how to continue, and exits 130. Finished episodes are
+/// already in `results.jsonl`; `--resume` drops a half-written last line and runs the rest.
+/// A handler that cannot be installed (one is already set) leaves the default behaviour.
 fn end_policies_on_signal(out_dir: &std::path::Path) {
     let out = out_dir.display().to_string();
+    let dir = out_dir.to_path_buf();
     let _ = ctrlc::set_handler(move || {
         let n = bench::kill_policy_processes();
+        bench::release_run_lock(&dir);
         eprintln!(
             "\nhandme bench: interrupted; ended {n} policy process(es). \
              Continue with the same command and --resume --out {out}"
