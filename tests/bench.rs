@@ -403,6 +403,40 @@ fn a_second_run_into_a_busy_folder_is_refused_and_a_killed_runs_lock_taken_over(
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// A default `handme bench` where no `XDG_RUNTIME_DIR` is set (a container, a cron job, CI)
+/// prints only handme's own lines on stderr: no Vulkan loader or driver noise such as
+/// libwayland's `error: XDG_RUNTIME_DIR is invalid or not set in the environment.`.
+#[test]
+fn bench_without_a_runtime_dir_prints_only_its_own_lines_on_stderr() {
+    let out = tmp_dir("stderr");
+    let scene = small_scene().to_string_lossy().to_string();
+    let out_s = out.to_string_lossy().to_string();
+    let output = Command::new(env!("CARGO_BIN_EXE_handme"))
+        .args([
+            "bench",
+            &scene,
+            "--episodes",
+            "1",
+            "--jobs",
+            "1",
+            "--out",
+            &out_s,
+        ])
+        .current_dir(root())
+        .env_remove("XDG_RUNTIME_DIR")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    // Without a terminal handme prints one line: what it runs and where (no progress bar).
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert!(
+        lines.len() == 1 && lines[0].starts_with("bench: 1 scene(s), retriever embedding"),
+        "stderr has lines that are not handme's:\n{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn shards_are_a_partition_of_the_episodes() {
     let shards: Vec<Shard> = (1..=3)

@@ -8,6 +8,7 @@ mod output;
 mod perf;
 mod render;
 mod robot;
+mod runtime_dir;
 mod validate;
 
 use std::path::PathBuf;
@@ -287,6 +288,8 @@ enum Command {
 
 /// Entry point used by `main.rs`.
 pub fn main() -> ExitCode {
+    // Before anything touches the graphics stack (may re-execute handme).
+    runtime_dir::ensure();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
