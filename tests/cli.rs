@@ -252,3 +252,38 @@ fn a_bad_level_of_detail_is_a_user_error() {
         assert!(stderr.contains("from 0"), "{stderr}");
     }
 }
+
+/// `.ci/run` lints before it tests (`cargo fmt --check`, then clippy on every target with
+/// warnings as errors) and then runs exactly the README's test command, as its last command.
+#[test]
+fn ci_lints_then_runs_the_readmes_test_command() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let test_cmd = readme
+        .lines()
+        .find(|l| l.starts_with("cargo test") && l.contains("# the tests"))
+        .and_then(|l| l.split('#').next())
+        .map(str::trim)
+        .expect("README's test command");
+    let ci = std::fs::read_to_string(root().join(".ci/run")).unwrap();
+    let commands: Vec<&str> = ci
+        .lines()
+        .map(str::trim)
+        .filter(|l| l.starts_with("cargo "))
+        .collect();
+    assert_eq!(
+        commands,
+        [
+            "cargo fmt --check",
+            "cargo clippy --all-targets -- -D warnings",
+            test_cmd
+        ],
+        ".ci/run's cargo commands"
+    );
+    assert_eq!(
+        ci.lines()
+            .map(str::trim)
+            .rfind(|l| !l.is_empty() && !l.starts_with('#')),
+        Some(test_cmd),
+        "the test command is .ci/run's last"
+    );
+}
