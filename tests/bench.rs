@@ -6,7 +6,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use handme::assets::ObjectLibrary;
-use handme::bench::{self, BenchConfig, EpisodeRecord, RetrieverSpec, Shard};
+use handme::bench::{self, BenchConfig, EpisodeFailure, EpisodeRecord, RetrieverSpec, Shard};
 use serde_json::Value;
 
 use crate::common::{handme, root};
@@ -568,7 +568,7 @@ fn the_example_policy_runs_the_benchmark() {
         assert!(rec.retriever.starts_with("external:"));
         assert!(
             !matches!(
-                rec.failure.as_deref(),
+                rec.failure.map(EpisodeFailure::as_str),
                 Some("policy_error" | "policy_timeout")
             ),
             "{:?}: {}",
@@ -603,7 +603,7 @@ fn broken_policies_fail_only_their_episodes_with_the_right_reason() {
         assert_eq!(r.records.len(), 2, "{policy}: the run went on");
         for rec in &r.records {
             assert_eq!(
-                rec.failure.as_deref(),
+                rec.failure.map(EpisodeFailure::as_str),
                 Some(reason),
                 "{policy}: {}",
                 rec.failure_detail
@@ -629,7 +629,11 @@ fn a_policy_that_crashes_on_one_episode_is_restarted_for_the_next() {
         3,
         20.0,
     );
-    let failures: Vec<Option<&str>> = r.records.iter().map(|r| r.failure.as_deref()).collect();
+    let failures: Vec<Option<&str>> = r
+        .records
+        .iter()
+        .map(|r| r.failure.map(EpisodeFailure::as_str))
+        .collect();
     assert_eq!(failures[1], Some("policy_error"), "{failures:?}");
     for k in [0, 2] {
         assert_ne!(failures[k], Some("policy_error"), "{failures:?}");
@@ -798,13 +802,21 @@ fn a_target_out_of_view_fails_as_not_visible() {
             .collect();
         assert_eq!(seen, ["scissors"], "only the scissors are in view: {r:?}");
         if r.candidates.iter().any(|c| c.affords && c.visible) {
-            assert_ne!(r.failure.as_deref(), Some("target_not_visible"), "{r:?}");
+            assert_ne!(
+                r.failure.map(EpisodeFailure::as_str),
+                Some("target_not_visible"),
+                "{r:?}"
+            );
             continue;
         }
         hidden += 1;
         assert_ne!(r.verb, "cut", "the scissors in view answer \"cut\"");
         assert!(!r.retrieval_top1 && !r.end_to_end_success);
-        assert_eq!(r.failure.as_deref(), Some("target_not_visible"), "{r:?}");
+        assert_eq!(
+            r.failure.map(EpisodeFailure::as_str),
+            Some("target_not_visible"),
+            "{r:?}"
+        );
         assert!(
             r.failure_detail.contains("mug") && r.failure_detail.contains(&r.verb),
             "{}",
@@ -815,4 +827,93 @@ fn a_target_out_of_view_fails_as_not_visible() {
     }
     assert!(hidden > 0, "some episode asks for the mug's verbs");
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The oracle is the one retriever given the ground truth, through its own table
+/// (`GroundTruth`, which `run_episode` fills): without it the oracle fails the episode
+/// rather than guess.
+#[test]
+fn the_oracle_reads_the_truth_from_its_own_table() {
+    use handme::bench::{Candidate, GroundTruth, Observation, OracleRetriever, Retriever};
+    let cand = |name: &str| Candidate {
+        name: name.to_string(),
+        instance_id: 16,
+        crop: image::RgbImage::new(4, 4),
+        crop_png: PathBuf::from("c.png"),
+        box_px: [0, 0, 4],
+        visible_px: 16,
+        occluded_fraction: 0.0,
+        flagged_low_visibility: false,
+    };
+    let obs = Observation {
+        episode_id: "small/0000".into(),
+        command: "Hand me something to cut".into(),
+        candidates: vec![cand("mug_0"), cand("knife_1"), cand("banana_2")],
+        camera: Value::Null,
+        rgb_png: None,
+        depth_png: None,
+    };
+    let truth = GroundTruth::new();
+    let mut oracle = OracleRetriever::new(truth.clone());
+    let err = oracle.score(&obs).unwrap_err();
+    assert_eq!(err.reason(), EpisodeFailure::PolicyError);
+    assert!(err.to_string().contains("small/0000"), "{err}");
+    let affords = [("mug_0", false), ("knife_1", true), ("banana_2", false)];
+    truth.set("small/0000", affords.map(|(n, a)| (n.to_string(), a)));
+    assert_eq!(oracle.score(&obs).unwrap(), [0.0, 1.0, 0.0]);
+    // Each episode's truth is read once.
+    assert!(oracle.score(&obs).is_err());
+}
+
+/// README's table of failure reasons is exactly `EpisodeFailure` (whose JSON names serde
+/// derives from the enum), `grasp_error` included; the grasp's own reasons are among them.
+#[test]
+fn readme_lists_every_failure_reason() {
+    let names: std::collections::BTreeSet<&str> =
+        EpisodeFailure::ALL.iter().map(|f| f.as_str()).collect();
+    assert_eq!(names.len(), EpisodeFailure::ALL.len());
+    // serde's own list of the enum's variants (its error for an unknown one).
+    let err = serde_json::from_str::<EpisodeFailure>("\"?\"")
+        .unwrap_err()
+        .to_string();
+    let serde_names: std::collections::BTreeSet<&str> = err
+        .split("expected one of")
+        .nth(1)
+        .expect(&err)
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .collect();
+    assert_eq!(serde_names, names, "EpisodeFailure::ALL misses a variant");
+    for f in EpisodeFailure::ALL {
+        let json = serde_json::to_string(&f).unwrap();
+        assert_eq!(json, format!("\"{f}\""));
+        assert_eq!(serde_json::from_str::<EpisodeFailure>(&json).unwrap(), f);
+    }
+    use handme::grasp::FailureReason as R;
+    for g in [
+        R::NoGraspCandidate,
+        R::IkFailed,
+        R::PlanFailed,
+        R::Collision,
+        R::Slipped,
+        R::Dropped,
+        R::SimUnstable,
+    ] {
+        assert_eq!(EpisodeFailure::from(g).as_str(), g.as_str());
+    }
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let section = readme
+        .split("### Failure reasons")
+        .nth(1)
+        .and_then(|s| s.split("\n#").next())
+        .expect("README has a Failure reasons section");
+    let listed: Vec<&str> = section
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split('`').next())
+        .collect();
+    let listed_set: std::collections::BTreeSet<&str> = listed.iter().copied().collect();
+    assert_eq!(listed.len(), listed_set.len(), "a reason listed twice");
+    assert_eq!(listed_set, names, "README's failure reasons");
 }

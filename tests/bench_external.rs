@@ -112,7 +112,7 @@ fn retriever(dir: &Path, command: &str, timeout_s: f64) -> ExternalRetriever {
 fn failed(result: Result<Vec<f64>, PolicyError>) -> String {
     match result {
         Err(e @ PolicyError::Failed(_)) => {
-            assert_eq!(e.reason(), "policy_error");
+            assert_eq!(e.reason().as_str(), "policy_error");
             e.to_string()
         }
         other => panic!("expected policy_error, got {other:?}"),
@@ -163,7 +163,7 @@ fn example_policy_scores_by_its_heuristic_for_every_png_filter() {
         );
         cands.push(c4);
         let obs = observation(&format!("kitchen/{i:04}"), cands);
-        let scores = policy.score(&obs, &[false; 5]).unwrap();
+        let scores = policy.score(&obs).unwrap();
         // colourful fraction - 0.1 * occluded fraction (examples/policy.py).
         let want = [0.25, 0.25 - 0.05, 0.0, 1.0, 1.0 - 0.02];
         assert_eq!(scores.len(), want.len());
@@ -187,7 +187,7 @@ fn crash_fails_its_episode_and_the_restarted_process_serves_the_next() {
     let obs = simple(&dir, "crash/0000", 2);
     let mut crash = retriever(&dir, &fixture("crash.py"), 5.0);
     for round in 1..=2 {
-        let msg = failed(crash.score(&obs, &[false; 2]));
+        let msg = failed(crash.score(&obs));
         assert!(
             msg.contains("exit status: 3") && msg.contains("crash/0000"),
             "{msg}"
@@ -204,9 +204,9 @@ fn crash_fails_its_episode_and_the_restarted_process_serves_the_next() {
         bad = fixture("crash.py"),
     );
     let mut policy = retriever(&dir, &command, 5.0);
-    failed(policy.score(&obs, &[false; 2]));
+    failed(policy.score(&obs));
     let scores = policy
-        .score(&observation("crash/0001", obs.candidates.clone()), &[])
+        .score(&observation("crash/0001", obs.candidates.clone()))
         .unwrap();
     assert_eq!(scores, vec![0.0, 0.0]);
     assert_eq!(policy.restarts(), 1);
@@ -220,11 +220,11 @@ fn hang_times_out_and_the_process_is_killed() {
     let mut policy = retriever(&dir, &fixture("hang.py"), 1.5);
     // Start it with a first request; time the whole call.
     let start = Instant::now();
-    let result = policy.score(&obs, &[false]);
+    let result = policy.score(&obs);
     let elapsed = start.elapsed();
     assert_eq!(result, Err(PolicyError::Timeout { timeout_s: 1.5 }));
     assert_eq!(
-        PolicyError::Timeout { timeout_s: 1.5 }.reason(),
+        PolicyError::Timeout { timeout_s: 1.5 }.reason().as_str(),
         "policy_timeout"
     );
     assert!(
@@ -240,18 +240,18 @@ fn garbage_and_wrong_counts_are_policy_errors() {
     let dir = temp_dir("garbage");
     let obs = simple(&dir, "bad/0000", 2);
     let mut garbage = retriever(&dir, &fixture("garbage.py"), 5.0);
-    let msg = failed(garbage.score(&obs, &[false; 2]));
+    let msg = failed(garbage.score(&obs));
     assert!(
         msg.contains("not a JSON value") && msg.contains("this is not JSON {"),
         "{msg}"
     );
     // The stream is no longer trusted: the process is gone and the next episode restarts it.
     assert_eq!(garbage.pid(), None);
-    failed(garbage.score(&obs, &[false; 2]));
+    failed(garbage.score(&obs));
     assert_eq!(garbage.restarts(), 1);
 
     let mut wrong = retriever(&dir, &fixture("wrong_count.py"), 5.0);
-    let msg = failed(wrong.score(&obs, &[false; 2]));
+    let msg = failed(wrong.score(&obs));
     assert!(msg.contains("3 scores for 2 candidates"), "{msg}");
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -263,7 +263,7 @@ fn flaky_policy_fails_only_the_episode_it_crashes_on() {
     let mut outcomes = Vec::new();
     for i in 0..4 {
         let obs = simple(&dir, &format!("flaky/{i:04}"), 3);
-        outcomes.push(policy.score(&obs, &[false; 3]));
+        outcomes.push(policy.score(&obs));
     }
     for (i, outcome) in outcomes.into_iter().enumerate() {
         if i == 1 {
@@ -285,7 +285,7 @@ fn missing_command_is_a_policy_error() {
     let dir = temp_dir("missing");
     let obs = simple(&dir, "missing/0000", 1);
     let mut policy = retriever(&dir, "handme-no-such-policy-command --flag", 5.0);
-    let msg = failed(policy.score(&obs, &[false]));
+    let msg = failed(policy.score(&obs));
     assert!(msg.contains("127"), "{msg}");
     let log = std::fs::read_to_string(dir.join("policy_stderr.log")).unwrap();
     assert!(log.contains("handme-no-such-policy-command"), "{log}");
@@ -299,11 +299,11 @@ fn error_replies_keep_the_process_and_requests_hide_names() {
     let mut policy =
         ExternalRetriever::new(&fixture("error_reply.py"), 5.0, Some(log.clone())).unwrap();
     let obs = simple(&dir, "err/0000", 2);
-    let msg = failed(policy.score(&obs, &[true, false]));
+    let msg = failed(policy.score(&obs));
     assert!(msg.contains("model not loaded"), "{msg}");
     let pid = policy.pid();
     assert!(pid.is_some());
-    failed(policy.score(&observation("err/0001", obs.candidates.clone()), &[]));
+    failed(policy.score(&observation("err/0001", obs.candidates.clone())));
     assert_eq!(policy.pid(), pid);
     assert_eq!(policy.restarts(), 0);
     drop(policy);
@@ -327,7 +327,7 @@ fn drop_stops_the_whole_process_group_within_about_a_second() {
     let command = format!("{}; sleep 30", python("examples/policy.py"));
     let mut policy = retriever(&dir, &command, 10.0);
     let obs = simple(&dir, "drop/0000", 1);
-    assert_eq!(policy.score(&obs, &[false]).unwrap(), vec![0.0]);
+    assert_eq!(policy.score(&obs).unwrap(), vec![0.0]);
     let pid = policy.pid().unwrap();
     let start = Instant::now();
     drop(policy);

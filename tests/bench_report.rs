@@ -17,6 +17,12 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// A failure reason (an `EpisodeFailure` or a grasp's `FailureReason`) from its JSON name.
+fn parse_reason<T: serde::de::DeserializeOwned>(name: &str) -> T {
+    serde_json::from_value(serde_json::Value::String(name.to_string()))
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
 fn cand(
     name: &str,
     class: &str,
@@ -42,7 +48,7 @@ fn grasp(object: &str, class: &str, failure: Option<&str>) -> GraspRecord {
         object: object.to_string(),
         class_id: class.to_string(),
         success: failure.is_none(),
-        failure: failure.map(str::to_string),
+        failure: failure.map(parse_reason),
         lift_m: if failure.is_none() { 0.15 } else { 0.01 },
         lowest_above_table_m: 0.12,
         sim_s: 3.0,
@@ -109,7 +115,7 @@ fn episode(
         grasp: g,
         grasp_success,
         end_to_end_success: top1 && grasp_success,
-        failure: failure.map(str::to_string),
+        failure: failure.map(parse_reason),
         failure_detail: failure.map_or(String::new(), |f| format!("because {f}")),
         sim_s: 4.0,
         timing: Timing {
@@ -507,7 +513,7 @@ fn markdown_has_headline_rows_and_fits_a_terminal() {
         r.episode_id = format!("workshop/{:04}", r.index);
         let g = r.grasp.as_mut().expect("grasp");
         g.class_id = "phillips_screwdriver".to_string();
-        g.failure = Some(reason.to_string());
+        g.failure = Some(parse_reason(reason));
         many.push(r);
     }
     let long = summary_markdown(&summarize(&many, &run_info()));

@@ -1,7 +1,9 @@
 //! The built-in policies: retrievers `embedding` (the trained model), `random` and `oracle`,
 //! and the `scripted` grasper (the grasp planner of [`crate::grasp`]).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 use nalgebra::Isometry3;
 use rand::{RngExt, SeedableRng};
@@ -105,7 +107,7 @@ impl Retriever for EmbeddingRetriever {
         "embedding".into()
     }
 
-    fn score(&mut self, obs: &Observation, _truth: &[bool]) -> Result<Vec<f64>, PolicyError> {
+    fn score(&mut self, obs: &Observation) -> Result<Vec<f64>, PolicyError> {
         let crops: Vec<_> = obs.candidates.iter().map(|c| c.crop.clone()).collect();
         self.model
             .score(&obs.command, &crops)
@@ -132,7 +134,7 @@ impl Retriever for RandomRetriever {
         "random".into()
     }
 
-    fn score(&mut self, obs: &Observation, _truth: &[bool]) -> Result<Vec<f64>, PolicyError> {
+    fn score(&mut self, obs: &Observation) -> Result<Vec<f64>, PolicyError> {
         let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(
             self.seed,
             0x7a4d,
@@ -142,16 +144,71 @@ impl Retriever for RandomRetriever {
     }
 }
 
+/// The ground truth of the episodes of a run: for each episode, which of its objects afford
+/// the command's verb. [`crate::bench::run_episode`] writes each episode's before asking the
+/// retriever (when its context has one); only the [`OracleRetriever`] is given it. Clones
+/// share one table.
+#[derive(Clone, Debug, Default)]
+pub struct GroundTruth {
+    /// Episode id → (object name, affords the verb), for episodes not yet scored.
+    episodes: Arc<Mutex<BTreeMap<String, BTreeMap<String, bool>>>>,
+}
+
+impl GroundTruth {
+    /// An empty table.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sets the truth of `episode_id`: whether each named object affords its verb.
+    pub fn set(&self, episode_id: &str, affords: impl IntoIterator<Item = (String, bool)>) {
+        if let Ok(mut t) = self.episodes.lock() {
+            t.insert(episode_id.to_string(), affords.into_iter().collect());
+        }
+    }
+
+    /// Takes the truth of `episode_id` out of the table.
+    pub fn take(&self, episode_id: &str) -> Option<BTreeMap<String, bool>> {
+        self.episodes.lock().ok()?.remove(episode_id)
+    }
+}
+
 /// The ground truth: 1 for candidates that afford the verb, 0 for the others.
-pub struct OracleRetriever;
+pub struct OracleRetriever {
+    truth: GroundTruth,
+}
+
+impl OracleRetriever {
+    /// An oracle reading the episodes' truth from `truth` (the table the episodes' context
+    /// writes to).
+    pub fn new(truth: GroundTruth) -> Self {
+        Self { truth }
+    }
+}
 
 impl Retriever for OracleRetriever {
     fn name(&self) -> String {
         "oracle".into()
     }
 
-    fn score(&mut self, _obs: &Observation, truth: &[bool]) -> Result<Vec<f64>, PolicyError> {
-        Ok(truth.iter().map(|&t| if t { 1.0 } else { 0.0 }).collect())
+    fn score(&mut self, obs: &Observation) -> Result<Vec<f64>, PolicyError> {
+        let missing = |what: String| {
+            PolicyError::Failed(format!(
+                "the oracle has no ground truth for {what}: expected the episode's context to \
+                 hold the oracle's GroundTruth"
+            ))
+        };
+        let truth = self
+            .truth
+            .take(&obs.episode_id)
+            .ok_or_else(|| missing(format!("episode {}", obs.episode_id)))?;
+        obs.candidates
+            .iter()
+            .map(|c| match truth.get(&c.name) {
+                Some(&affords) => Ok(if affords { 1.0 } else { 0.0 }),
+                None => Err(missing(format!("{} of episode {}", c.name, obs.episode_id))),
+            })
+            .collect()
     }
 }
 

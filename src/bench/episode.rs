@@ -17,9 +17,10 @@ use crate::render::{self, CropConfig, Renderer, SceneMeshes};
 use crate::scene::{Candidates, CommandStyle, Scene, TemplateSet};
 use crate::sim::{World, WorldConfig, derive_seed};
 
+use super::builtin::GroundTruth;
 use super::error::BenchError;
 use super::policy::{Candidate, Grasper, Observation, Retriever};
-use super::record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
+use super::record::{CandidateRecord, EpisodeFailure, EpisodeRecord, GraspRecord, Timing};
 
 const STREAM_EPISODE: u64 = 0xe915;
 const STREAM_PLAN: u64 = 0x91a2;
@@ -308,6 +309,9 @@ pub struct EpisodeContext<'a> {
     pub crop: CropConfig,
     /// Write `rgb.png` and `depth.png` of each episode (external policies get their paths).
     pub keep_frames: bool,
+    /// Where the episode's ground truth is written before the retriever scores: the table
+    /// an [`crate::bench::OracleRetriever`] reads (`None` for other retrievers).
+    pub ground_truth: Option<&'a GroundTruth>,
 }
 
 /// The folder of an episode's files, relative to the run folder.
@@ -363,12 +367,12 @@ fn failed_record(
     spec: &EpisodeSpec,
     retriever: &str,
     grasper: &str,
-    reason: &str,
+    reason: EpisodeFailure,
     detail: String,
     timing: Timing,
 ) -> EpisodeRecord {
     EpisodeRecord {
-        failure: Some(reason.to_string()),
+        failure: Some(reason),
         failure_detail: detail,
         ..base_record(spec, retriever, grasper, timing)
     }
@@ -409,7 +413,7 @@ pub fn run_episode(
                     spec,
                     &rname,
                     &gname,
-                    "setup_failed",
+                    EpisodeFailure::SetupFailed,
                     e.to_string(),
                     timing,
                 ));
@@ -428,7 +432,7 @@ pub fn run_episode(
             spec,
             &rname,
             &gname,
-            "setup_failed",
+            EpisodeFailure::SetupFailed,
             format!("{}: the scene has no camera", scene.source.display()),
             timing,
         ));
@@ -450,7 +454,7 @@ pub fn run_episode(
                 spec,
                 &rname,
                 &gname,
-                "setup_failed",
+                EpisodeFailure::SetupFailed,
                 format!("rendering: {e}"),
                 timing,
             ));
@@ -528,7 +532,7 @@ pub fn run_episode(
     rec.truth = truth_names;
     if candidates.is_empty() {
         rec.candidates = records;
-        rec.failure = Some("no_visible_candidates".into());
+        rec.failure = Some(EpisodeFailure::NoVisibleCandidates);
         rec.failure_detail = "no object of the scene is visible from the camera".into();
         rec.sim_s = settle_sim_s;
         rec.timing.total_s = t0.elapsed().as_secs_f64();
@@ -546,7 +550,11 @@ pub fn run_episode(
         depth_png,
     };
     let truth: Vec<bool> = candidates.iter().map(|(_, a, _)| *a).collect();
-    let scores = retriever.score(&obs, &truth).and_then(|s| {
+    if let Some(table) = ctx.ground_truth {
+        let affords = candidates.iter().map(|(_, a, c)| (c.name.clone(), *a));
+        table.set(&spec.episode_id, affords);
+    }
+    let scores = retriever.score(&obs).and_then(|s| {
         if s.len() != truth.len() {
             Err(super::PolicyError::Failed(format!(
                 "{} scores for {} candidates: expected one per candidate",
@@ -566,7 +574,7 @@ pub fn run_episode(
         Ok(s) => s,
         Err(e) => {
             rec.candidates = records;
-            rec.failure = Some(e.reason().into());
+            rec.failure = Some(e.reason());
             rec.failure_detail = e.to_string();
             rec.sim_s = settle_sim_s;
             rec.timing.total_s = t0.elapsed().as_secs_f64();
@@ -586,7 +594,7 @@ pub fn run_episode(
 
     // Grasp the chosen object.
     let Some(p) = placed.iter().find(|p| p.name == chosen.name) else {
-        rec.failure = Some("setup_failed".into());
+        rec.failure = Some(EpisodeFailure::SetupFailed);
         rec.failure_detail = format!("candidate {} is not in the world", chosen.name);
         return Ok(rec);
     };
@@ -616,7 +624,7 @@ pub fn run_episode(
                     .filter(|c| !c.visible && rec.truth.contains(&c.name))
                     .map(|c| c.name.as_str())
                     .collect();
-                rec.failure = Some("target_not_visible".into());
+                rec.failure = Some(EpisodeFailure::TargetNotVisible);
                 rec.failure_detail = format!(
                     "no visible object affords \"{}\" ({} not visible from the camera); \
                      the policy chose {}",
@@ -625,10 +633,10 @@ pub fn run_episode(
                     o.object
                 );
             } else if let Some(f) = o.failure {
-                rec.failure = Some(f.as_str().into());
+                rec.failure = Some(f.into());
                 rec.failure_detail = o.detail.clone();
             } else if !rec.retrieval_top1 {
-                rec.failure = Some("wrong_object".into());
+                rec.failure = Some(EpisodeFailure::WrongObject);
                 rec.failure_detail = format!(
                     "grasped {} ({}), which does not afford \"{}\"",
                     o.object, o.class_id, spec.verb
@@ -638,7 +646,7 @@ pub fn run_episode(
                 object: o.object,
                 class_id: o.class_id,
                 success: o.success,
-                failure: o.failure.map(|f| f.as_str().to_string()),
+                failure: o.failure,
                 lift_m: o.lift_m,
                 lowest_above_table_m: o.lowest_above_table_m,
                 sim_s: o.sim_s,
@@ -658,7 +666,7 @@ pub fn run_episode(
         }
         Err(e) => {
             rec.timing.execute_s = grasp_wall;
-            rec.failure = Some("grasp_error".into());
+            rec.failure = Some(EpisodeFailure::GraspError);
             rec.failure_detail = e.to_string();
         }
     }

@@ -156,7 +156,7 @@ impl Retriever for ExternalRetriever {
         format!("external:{}", self.command)
     }
 
-    fn score(&mut self, obs: &Observation, _truth: &[bool]) -> Result<Vec<f64>, PolicyError> {
+    fn score(&mut self, obs: &Observation) -> Result<Vec<f64>, PolicyError> {
         let line = request_line(obs)?;
         let n = obs.candidates.len();
         let timeout = Duration::from_secs_f64(self.timeout_s);

@@ -387,8 +387,8 @@ pub fn summarize(records: &[EpisodeRecord], run: &RunInfo) -> Summary {
         by_verb.entry(r.verb.clone()).or_default().add(r);
         by_class.entry(truth_class_key(r)).or_default().add(r);
         by_scene.entry(r.scene.clone()).or_default().add(r);
-        if let Some(f) = &r.failure {
-            *failures.entry(f.clone()).or_default() += 1;
+        if let Some(f) = r.failure {
+            *failures.entry(f.to_string()).or_default() += 1;
         }
         if let Some(g) = &r.grasp {
             let c = grasp_by_class
@@ -402,9 +402,9 @@ pub fn summarize(records: &[EpisodeRecord], run: &RunInfo) -> Summary {
                 });
             c.attempts += 1;
             c.successes += usize::from(g.success);
-            if let Some(f) = &g.failure {
-                *grasp_failures.entry(f.clone()).or_default() += 1;
-                *c.failures.entry(f.clone()).or_default() += 1;
+            if let Some(f) = g.failure {
+                *grasp_failures.entry(f.as_str().to_string()).or_default() += 1;
+                *c.failures.entry(f.as_str().to_string()).or_default() += 1;
             }
         }
     }

@@ -17,7 +17,8 @@ mod report;
 mod runner;
 
 pub use builtin::{
-    EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
+    EmbeddingRetriever, GroundTruth, OracleRetriever, RandomRetriever, RetrieverSpec,
+    ScriptedGrasper,
 };
 pub use episode::{
     EpisodeContext, EpisodeSpec, episode_dir, episode_scene, load_scene_robot, plan_scene_episodes,
@@ -32,7 +33,7 @@ pub use metrics::{
     wilson_interval,
 };
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
-pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
+pub use record::{CandidateRecord, EpisodeFailure, EpisodeRecord, GraspRecord, Timing};
 pub use report::{write_atomic, write_report_html, write_summary_files};
 pub use runner::{
     BenchConfig, MANIFEST_FILE, Manifest, ManifestScene, POLICY_LOG_FILE, ProgressFn, RESULTS_FILE,

@@ -10,6 +10,8 @@ use crate::assets::RobotModel;
 use crate::grasp::{GraspError, GraspOutcome, GraspTarget};
 use crate::sim::World;
 
+use super::record::EpisodeFailure;
+
 /// One candidate object as a policy sees it: its crop and where it is in the frame.
 #[derive(Clone, Debug)]
 pub struct Candidate {
@@ -65,10 +67,10 @@ pub enum PolicyError {
 
 impl PolicyError {
     /// The episode failure reason: `policy_error` or `policy_timeout`.
-    pub fn reason(&self) -> &'static str {
+    pub fn reason(&self) -> EpisodeFailure {
         match self {
-            PolicyError::Failed(_) => "policy_error",
-            PolicyError::Timeout { .. } => "policy_timeout",
+            PolicyError::Failed(_) => EpisodeFailure::PolicyError,
+            PolicyError::Timeout { .. } => EpisodeFailure::PolicyTimeout,
         }
     }
 }
@@ -82,11 +84,10 @@ pub trait Retriever: Send {
     /// The retriever's name as reported (`embedding`, `random`, `oracle`, `external:...`).
     fn name(&self) -> String;
 
-    /// Scores for `obs.candidates` (same length, same order).
-    ///
-    /// `truth[i]` says whether candidate `i` affords the command's verb: only the `oracle`
-    /// retriever may read it.
-    fn score(&mut self, obs: &Observation, truth: &[bool]) -> Result<Vec<f64>, PolicyError>;
+    /// Scores for `obs.candidates` (same length, same order). The observation holds no
+    /// ground truth; the `oracle` gets it through its own constructor
+    /// ([`crate::bench::OracleRetriever::new`]).
+    fn score(&mut self, obs: &Observation) -> Result<Vec<f64>, PolicyError>;
 
     /// How many times the retriever had to restart (external processes); 0 for others.
     fn restarts(&self) -> usize {

@@ -5,6 +5,114 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::grasp::FailureReason;
+
+use super::policy::PolicyError;
+
+/// Why an episode did not succeed end to end: `failure` in `results.jsonl`, as its
+/// snake_case name (`no_visible_candidates`, `slipped`, ...). The grasp's reasons
+/// ([`FailureReason`]) and the policy's ([`PolicyError::reason`]) convert into it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum EpisodeFailure {
+    /// The scene could not be built (e.g. placement failed) or rendered.
+    SetupFailed,
+    /// No object of the scene is visible from the camera.
+    NoVisibleCandidates,
+    /// The policy failed: crashed, replied with garbage, or with the wrong number of scores.
+    PolicyError,
+    /// The policy did not answer in time.
+    PolicyTimeout,
+    /// Grasp: no candidate fits the gripper ([`FailureReason::NoGraspCandidate`]).
+    NoGraspCandidate,
+    /// Grasp: no reachable, collision-free grasp and pre-grasp ([`FailureReason::IkFailed`]).
+    IkFailed,
+    /// Grasp: no collision-free path ([`FailureReason::PlanFailed`]).
+    PlanFailed,
+    /// Grasp: the arm hit something or knocked an object off ([`FailureReason::Collision`]).
+    Collision,
+    /// Grasp: the object was not lifted to the height ([`FailureReason::Slipped`]).
+    Slipped,
+    /// Grasp: the object was lifted but fell out ([`FailureReason::Dropped`]).
+    Dropped,
+    /// Grasp: the simulation went unstable ([`FailureReason::SimUnstable`]).
+    SimUnstable,
+    /// The grasper returned an error instead of an outcome.
+    GraspError,
+    /// Objects are visible, but none that affords the verb: the episode cannot succeed (the
+    /// grasp of the chosen object is still recorded).
+    TargetNotVisible,
+    /// The grasp succeeded on an object that does not afford the verb.
+    WrongObject,
+}
+
+impl EpisodeFailure {
+    /// Every reason, in declaration order.
+    pub const ALL: [EpisodeFailure; 14] = [
+        EpisodeFailure::SetupFailed,
+        EpisodeFailure::NoVisibleCandidates,
+        EpisodeFailure::PolicyError,
+        EpisodeFailure::PolicyTimeout,
+        EpisodeFailure::NoGraspCandidate,
+        EpisodeFailure::IkFailed,
+        EpisodeFailure::PlanFailed,
+        EpisodeFailure::Collision,
+        EpisodeFailure::Slipped,
+        EpisodeFailure::Dropped,
+        EpisodeFailure::SimUnstable,
+        EpisodeFailure::GraspError,
+        EpisodeFailure::TargetNotVisible,
+        EpisodeFailure::WrongObject,
+    ];
+
+    /// The snake_case name used in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EpisodeFailure::SetupFailed => "setup_failed",
+            EpisodeFailure::NoVisibleCandidates => "no_visible_candidates",
+            EpisodeFailure::PolicyError => "policy_error",
+            EpisodeFailure::PolicyTimeout => "policy_timeout",
+            EpisodeFailure::NoGraspCandidate => "no_grasp_candidate",
+            EpisodeFailure::IkFailed => "ik_failed",
+            EpisodeFailure::PlanFailed => "plan_failed",
+            EpisodeFailure::Collision => "collision",
+            EpisodeFailure::Slipped => "slipped",
+            EpisodeFailure::Dropped => "dropped",
+            EpisodeFailure::SimUnstable => "sim_unstable",
+            EpisodeFailure::GraspError => "grasp_error",
+            EpisodeFailure::TargetNotVisible => "target_not_visible",
+            EpisodeFailure::WrongObject => "wrong_object",
+        }
+    }
+}
+
+impl std::fmt::Display for EpisodeFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl From<FailureReason> for EpisodeFailure {
+    fn from(r: FailureReason) -> Self {
+        match r {
+            FailureReason::NoGraspCandidate => EpisodeFailure::NoGraspCandidate,
+            FailureReason::IkFailed => EpisodeFailure::IkFailed,
+            FailureReason::PlanFailed => EpisodeFailure::PlanFailed,
+            FailureReason::Collision => EpisodeFailure::Collision,
+            FailureReason::Slipped => EpisodeFailure::Slipped,
+            FailureReason::Dropped => EpisodeFailure::Dropped,
+            FailureReason::SimUnstable => EpisodeFailure::SimUnstable,
+        }
+    }
+}
+
+impl From<&PolicyError> for EpisodeFailure {
+    fn from(e: &PolicyError) -> Self {
+        e.reason()
+    }
+}
+
 /// One candidate of an episode, as recorded.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -40,7 +148,7 @@ pub struct GraspRecord {
     /// Grasp success as design.md defines it.
     pub success: bool,
     /// The failure reason (`None` on success).
-    pub failure: Option<String>,
+    pub failure: Option<FailureReason>,
     /// Rise of the object's lowest point at the end of the hold (m).
     pub lift_m: f64,
     /// Lowest point above the table top at the end (m).
@@ -123,13 +231,8 @@ pub struct EpisodeRecord {
     pub grasp_success: bool,
     /// Retrieval correct and grasp success.
     pub end_to_end_success: bool,
-    /// Why the episode did not succeed end to end (`None` on success): a design.md reason
-    /// (`no_visible_candidates`, `policy_error`, `policy_timeout`, a grasp failure),
-    /// `target_not_visible` (objects are visible, but none that affords the verb: the episode
-    /// cannot succeed; the grasp of the chosen object is still recorded), `wrong_object` (the
-    /// grasp succeeded on an object that does not afford the verb), or `setup_failed` (the
-    /// scene could not be built, e.g. placement failed).
-    pub failure: Option<String>,
+    /// Why the episode did not succeed end to end (`None` on success).
+    pub failure: Option<EpisodeFailure>,
     /// A human-readable note on the failure (empty on success).
     pub failure_detail: String,
     /// Simulated seconds: settling plus the grasp.

@@ -356,7 +356,7 @@ fn crop_figure(
 
 /// One episode card.
 fn episode_card(out: &mut String, run_dir: &Path, r: &EpisodeRecord) {
-    let outcome = r.failure.as_deref().unwrap_or("success");
+    let outcome = r.failure.map_or("success", |f| f.as_str());
     let text = format!("{} {}", r.episode_id, r.command).to_lowercase();
     let _ = write!(
         out,
@@ -400,8 +400,8 @@ fn episode_card(out: &mut String, run_dir: &Path, r: &EpisodeRecord) {
                 None => "<span class=\"g bad\">failed</span>".to_string(),
                 Some(f) => format!(
                     "<span class=\"g {}\">{}</span>",
-                    outcome_class(f),
-                    esc(&f.replace('_', " "))
+                    outcome_class(f.as_str()),
+                    esc(&f.as_str().replace('_', " "))
                 ),
             };
             let mut facts = vec![
@@ -598,7 +598,7 @@ fn report_html(run_dir: &Path, s: &Summary, records: &[EpisodeRecord]) -> String
     for r in &sorted {
         *verbs.entry(r.verb.clone()).or_default() += 1;
         *outcomes
-            .entry(r.failure.clone().unwrap_or_else(|| "success".to_string()))
+            .entry(r.failure.map_or("success", |f| f.as_str()).to_string())
             .or_default() += 1;
         *scenes.entry(r.scene.clone()).or_default() += 1;
     }

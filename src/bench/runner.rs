@@ -17,7 +17,8 @@ use crate::render::{AdapterChoice, CropConfig, CropMode, RenderConfig, Renderer}
 use crate::scene::{Scene, load_scene};
 
 use super::builtin::{
-    EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
+    EmbeddingRetriever, GroundTruth, OracleRetriever, RandomRetriever, RetrieverSpec,
+    ScriptedGrasper,
 };
 use super::episode::{
     EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes, run_episode,
@@ -394,11 +395,15 @@ pub struct RunOutput {
 /// Progress after each episode: done, total, the record.
 pub type ProgressFn<'a> = dyn Fn(usize, usize, &EpisodeRecord) + Sync + 'a;
 
-fn make_retriever(cfg: &BenchConfig) -> Result<Box<dyn Retriever>, BenchError> {
+/// The run's retriever; an oracle reads the ground truth from `truth`.
+fn make_retriever(
+    cfg: &BenchConfig,
+    truth: &GroundTruth,
+) -> Result<Box<dyn Retriever>, BenchError> {
     Ok(match &cfg.retriever {
         RetrieverSpec::Embedding { model_dir } => Box::new(EmbeddingRetriever::load(model_dir)?),
         RetrieverSpec::Random => Box::new(RandomRetriever::new(cfg.seed)),
-        RetrieverSpec::Oracle => Box::new(OracleRetriever),
+        RetrieverSpec::Oracle => Box::new(OracleRetriever::new(truth.clone())),
         RetrieverSpec::External { command } => Box::new(ExternalRetriever::new(
             command,
             cfg.policy_timeout_s,
@@ -568,6 +573,9 @@ pub fn run(
         .filter(|w: &f64| w.is_finite() && *w >= 0.0)
         .unwrap_or(0.0);
     let restarts = AtomicUsize::new(0);
+    // Only the oracle is given the episodes' ground truth.
+    let truth = GroundTruth::new();
+    let oracle_truth = matches!(cfg.retriever, RetrieverSpec::Oracle).then_some(&truth);
     let results_path = cfg.out.join(RESULTS_FILE);
     let mut file = std::fs::OpenOptions::new()
         .create(true)
@@ -583,13 +591,13 @@ pub fn run(
     std::thread::scope(|s| {
         for _ in 0..jobs {
             let tx = tx.clone();
-            let (todo, next, suite, restarts) = (&todo, &next, &suite, &restarts);
+            let (todo, next, suite, restarts, truth) = (&todo, &next, &suite, &restarts, &truth);
             s.spawn(move || {
                 let result = (|| -> Result<(), BenchError> {
                     if next.load(Ordering::SeqCst) >= todo.len() {
                         return Ok(());
                     }
-                    let mut retriever = make_retriever(cfg)?;
+                    let mut retriever = make_retriever(cfg, truth)?;
                     let mut grasper = ScriptedGrasper::default();
                     let mut renderers: Vec<((u64, u64), Renderer)> = Vec::new();
                     loop {
@@ -624,6 +632,7 @@ pub fn run(
                             run_dir: &cfg.out,
                             crop,
                             keep_frames,
+                            ground_truth: oracle_truth,
                         };
                         let rec =
                             run_episode(spec, &ctx, renderer, retriever.as_mut(), &mut grasper)?;

@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::assets::{Mesh, RobotModel};
 use crate::sim::{BodyRef, PlacedObject, SimError, World};
@@ -18,7 +18,7 @@ use super::synthesis::{ApproachKind, GraspCandidate, SynthesisConfig, sample_sur
 use super::trajectory::Trajectory;
 
 /// Why a grasp failed (design.md's reasons that belong to grasping).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FailureReason {
     /// No candidate fits the gripper (too wide everywhere, or no antipodal pair).
