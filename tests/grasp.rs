@@ -487,4 +487,38 @@ mod in_world {
         );
         assert!(bad.is_err(), "{:?}", bad.map(|r| r.trials));
     }
+
+    /// A scan that is there but does not load is an error naming it, never a scan quietly
+    /// left out of the report.
+    #[test]
+    fn grasp_bench_fails_on_a_broken_scan() {
+        use handme::grasp::grasp_bench;
+        let lib = ObjectLibrary::bundled().unwrap_or_else(|e| panic!("{e}"));
+        let assets =
+            std::env::temp_dir().join(format!("handme-broken-scan-{}", std::process::id()));
+        let scan = assets.join("ycb").join("025_mug");
+        std::fs::create_dir_all(&scan).unwrap();
+        std::fs::copy(
+            root().join("tests/fixtures/mesh/bad_float.obj"),
+            scan.join("textured.obj"),
+        )
+        .unwrap();
+        let r = grasp_bench(
+            &lib,
+            1,
+            0,
+            Some(&assets),
+            &["ycb:025_mug".to_string()],
+            &GraspConfig::default(),
+        );
+        let _ = std::fs::remove_dir_all(&assets);
+        let Err(err) = r.map(|r| r.trials) else {
+            panic!("a broken scan is an error, not a report");
+        };
+        let err = err.to_string();
+        assert!(
+            err.contains("025_mug") && err.contains("textured.obj"),
+            "{err}"
+        );
+    }
 }

@@ -15,6 +15,7 @@ fn classify(e: GraspError) -> CliError {
     match e {
         GraspError::Scene(_)
         | GraspError::UnknownObject { .. }
+        | GraspError::Scan(_)
         | GraspError::InvalidArgument { .. } => CliError::user(e),
         _ => CliError::internal(e),
     }

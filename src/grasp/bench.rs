@@ -322,7 +322,7 @@ pub fn grasp_bench(
 
 /// The YCB part of [`grasp_bench`]: each scan dropped into a scene with two proxy
 /// distractors. A scan whose proxy class is ungraspable is listed in `excluded` under its
-/// `ycb:<id>` with the proxy's reason.
+/// `ycb:<id>` with the proxy's reason; a scan that does not load is an error.
 #[allow(clippy::too_many_arguments)]
 fn ycb_trials(
     lib: &ObjectLibrary,
@@ -361,13 +361,19 @@ fn ycb_trials(
             excluded.push((id, c.ungraspable_reason.clone().unwrap_or_default()));
             continue;
         }
-        let Ok(obj) = load_ycb(&entry) else { continue };
+        // A scan that is there but broken is an error, never a quiet gap in the report.
+        let obj = load_ycb(&entry)?;
         let (friction, restitution) = class
             .map(|c| (c.friction, c.restitution))
             .unwrap_or((0.7, 0.1));
-        let Ok(mut spec) = ObjectSpec::from_ycb(&obj, friction, restitution) else {
-            continue;
-        };
+        let mut spec = ObjectSpec::from_ycb(&obj, friction, restitution).map_err(|e| {
+            GraspError::InvalidArgument {
+                function: "grasp_bench".into(),
+                field: "assets".into(),
+                value: entry.dir.display().to_string(),
+                expected: format!("a scan that can be simulated ({e})"),
+            }
+        })?;
         spec.name = id.clone();
         let mut res = ClassResult {
             class_id: id.clone(),
