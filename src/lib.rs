@@ -2,7 +2,8 @@
 //! asked for by their use ("hand me something to cut").
 //!
 //! The library is layered; each module is one stage with a facade (see `ARCHITECTURE.md`):
-//! `scene` → `assets` → `sim` → `render` → `lang`/`model` → `grasp` → `bench`.
+//! `scene` → `assets` → `sim` → `render` → `lang`/`model` → `grasp` → `bench`, with `seed`
+//! (seed mixing) below them all.
 
 pub mod assets;
 pub mod bench;
@@ -11,4 +12,5 @@ pub mod lang;
 pub mod model;
 pub mod render;
 pub mod scene;
+pub mod seed;
 pub mod sim;

@@ -13,7 +13,8 @@ use serde::{Deserialize, Serialize};
 use crate::assets::RobotModel;
 use crate::grasp::{GraspConfig, GraspError, GraspOutcome, GraspTarget, grasp_object};
 use crate::model::{EmbeddingModel, fnv1a};
-use crate::sim::{World, derive_seed};
+use crate::seed::derive_seed;
+use crate::sim::World;
 
 use super::error::BenchError;
 use super::policy::{Grasper, Observation, PolicyError, Retriever};

@@ -15,7 +15,8 @@ use crate::grasp::{GraspTarget, scene_robot};
 use crate::lang::{TemplateKind, TemplateRole, render_command, templates};
 use crate::render::{self, CropConfig, Renderer, SceneMeshes};
 use crate::scene::{Candidates, CommandStyle, Scene, TemplateSet};
-use crate::sim::{World, WorldConfig, derive_seed};
+use crate::seed::derive_seed;
+use crate::sim::{World, WorldConfig};
 
 use super::builtin::GroundTruth;
 use super::error::BenchError;

@@ -31,9 +31,12 @@ mod scene_world;
 mod spec;
 mod world;
 
+/// Seed mixing lives in [`crate::seed`]; re-exported here for the stages that seed through
+/// `sim`.
+pub use crate::seed::derive_seed;
 pub use config::{FrictionCombine, WorldConfig};
 pub use error::SimError;
-pub use scene_world::{PlacedObject, derive_seed};
+pub use scene_world::PlacedObject;
 pub use spec::{
     ArticulationSpec, ColliderSpec, JointKind, JointSpec, LinkSpec, ObjectSpec, ShapeSpec,
     TableSpec,

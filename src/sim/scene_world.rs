@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::assets::{self, ObjectInstance, ObjectLibrary};
 use crate::scene::{self, ClassInfo, Scene, SceneContext};
+use crate::seed::derive_seed;
 
 use super::config::WorldConfig;
 use super::error::SimError;
@@ -33,17 +34,6 @@ pub struct PlacedObject {
     pub sampled: bool,
     /// Placement tries it needed (1: it settled where the layout put it).
     pub tries: usize,
-}
-
-/// SplitMix64 of `seed` mixed with a stream tag and an index: decorrelated child seeds.
-pub fn derive_seed(seed: u64, stream: u64, index: u64) -> u64 {
-    let mut z = seed
-        ^ stream.wrapping_mul(0xd1b5_4a32_d192_ed03)
-        ^ index.wrapping_mul(0x8cb9_2ba7_2f3d_8dd7);
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 const STREAM_LAYOUT: u64 = 1;
