@@ -515,6 +515,20 @@ fn merged_shards_equal_the_unsharded_run() {
         dirs.push(d);
     }
     let merged = tmp_dir("merged");
+    // A folder that a live run holds is refused (this process's own lock stands for it).
+    std::fs::create_dir_all(&merged).unwrap();
+    let held = bench::RunLock::acquire(&merged).unwrap();
+    let err = bench::merge(&dirs, &merged).unwrap_err();
+    assert!(matches!(err, bench::BenchError::Locked { .. }), "{err}");
+    assert!(
+        !merged.join(bench::RESULTS_FILE).exists(),
+        "nothing written"
+    );
+    drop(held);
+    assert!(
+        !merged.join(bench::LOCK_FILE).exists(),
+        "a dropped lock is removed"
+    );
     // Missing a shard is refused.
     let lib_err = bench::merge(&dirs[..2], &merged).unwrap_err().to_string();
     assert!(lib_err.contains("3/3"), "{lib_err}");

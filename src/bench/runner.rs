@@ -800,7 +800,8 @@ fn environment(
 /// the same run (same manifest but for the shard, distinct shards, all of them), that every
 /// episode is there exactly once, copies the episodes' files and writes the results and the
 /// summary, which equal those of one unsharded run (timing apart). Wall time is the sum of
-/// the shards' (the time one machine would have needed).
+/// the shards' (the time one machine would have needed). `out` is locked like a run's
+/// folder ([`BenchError::Locked`] while a run writes there).
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summary), BenchError> {
     if dirs.is_empty() {
         return Err(BenchError::InvalidArgument {
@@ -902,7 +903,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summar
             ),
         });
     }
-    std::fs::create_dir_all(out).map_err(|e| BenchError::io(out, e))?;
+    // The merged folder is a run folder too: nothing else may write into it meanwhile.
+    let _lock = lock_out(out)?;
     // The episodes' files (crops, frames), so that the merged report shows them.
     for d in shards.values() {
         copy_tree(&d.join("episodes"), &out.join("episodes"))?;
