@@ -6,7 +6,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use handme::assets::ObjectLibrary;
-use handme::bench::{self, BenchConfig, EpisodeRecord, RetrieverSpec, Shard};
+use handme::bench::{self, BenchConfig, EpisodeFailure, EpisodeRecord, RetrieverSpec, Shard};
 use serde_json::Value;
 
 use crate::common::{handme, root};
@@ -35,6 +35,67 @@ fn config(out: &Path, retriever: RetrieverSpec, episodes: usize, jobs: usize) ->
 fn run(cfg: &BenchConfig) -> bench::RunOutput {
     let lib = ObjectLibrary::bundled().unwrap();
     bench::run(cfg, &lib, &|_, _, _| {}).unwrap()
+}
+
+/// A float that serde_json's fast, inexact parser reads one ulp off (it prints back as
+/// `97.45365320034684`); an exact parser reads it as Rust's `str::parse` does.
+const HARD_FLOAT: &str = "97.45365320034685";
+
+/// Asserts that serde_json, as handme is built, parses floats exactly (its
+/// `float_roundtrip` feature): the record comparisons below rely on it.
+fn assert_exact_float_parser() {
+    let exact: f64 = HARD_FLOAT.parse().unwrap();
+    let parsed: f64 = serde_json::from_str(HARD_FLOAT).unwrap();
+    assert_eq!(
+        parsed.to_bits(),
+        exact.to_bits(),
+        "serde_json parsed {HARD_FLOAT} as {parsed}: not an exact parser"
+    );
+}
+
+/// The first difference between two JSON values, as `path: a != b` (floats compared bit for
+/// bit), or `None` when they are equal.
+fn first_difference(path: &str, a: &Value, b: &Value) -> Option<String> {
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            keys.into_iter().find_map(|k| match (x.get(k), y.get(k)) {
+                (Some(u), Some(v)) => first_difference(&format!("{path}.{k}"), u, v),
+                (u, v) => Some(format!("{path}.{k}: {u:?} != {v:?}")),
+            })
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .find_map(|(i, (u, v))| first_difference(&format!("{path}[{i}]"), u, v)),
+        (Value::Number(x), Value::Number(y)) if x.is_f64() || y.is_f64() => {
+            let (u, v) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            (u.to_bits() != v.to_bits()).then(|| format!("{path}: {u:?} != {v:?}"))
+        }
+        _ => (a != b).then(|| format!("{path}: {a} != {b}")),
+    }
+}
+
+/// Asserts that two results files hold the same records, timing apart, value by value
+/// with an exact parser, and that the lines are the same bytes once `timing` is removed.
+fn assert_same_records(a: &Path, b: &Path) {
+    assert_exact_float_parser();
+    let (ra, rb) = (untimed(a), untimed(b));
+    assert_eq!(ra.len(), rb.len(), "{} vs {}", a.display(), b.display());
+    for (i, (x, y)) in ra.iter().zip(&rb).enumerate() {
+        if let Some(d) = first_difference(&format!("line {}", i + 1), x, y) {
+            panic!("{} and {} differ at {d}", a.display(), b.display());
+        }
+    }
+    let bytes = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .map(|l| l.split(",\"timing\":").next().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(bytes(a), bytes(b), "untimed bytes differ");
 }
 
 /// Lines of a results file with the wall-clock fields removed.
@@ -142,6 +203,7 @@ fn same_seed_same_results_with_one_or_two_jobs() {
 fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     let full = tmp_dir("full");
     run(&config(&full, RetrieverSpec::Oracle, 3, 1));
+    read_back_records_are_written_again_as_the_same_bytes(&full);
 
     let cut = tmp_dir("cut");
     let cut_s = cut.to_string_lossy().to_string();
@@ -181,6 +243,7 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    // SIGKILL: no handler runs, nothing is flushed or cleaned up.
     let _ = child.kill();
     let _ = child.wait();
     let before = untimed(&results).len();
@@ -201,11 +264,8 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     resume.push("--resume");
     let (code, _, stderr) = handme(&resume);
     assert_eq!(code, 0, "{stderr}");
-    assert_eq!(
-        untimed(&results),
-        untimed(&full.join(bench::RESULTS_FILE)),
-        "resumed run differs from the uninterrupted one"
-    );
+    // The records kept from before the kill were read back and written again.
+    assert_same_records(&results, &full.join(bench::RESULTS_FILE));
     // Resuming with other settings is refused.
     let mut other: Vec<&str> = resume.clone();
     other[5] = "8";
@@ -214,6 +274,169 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     assert!(stderr.contains("seed"), "{stderr}");
     let _ = std::fs::remove_dir_all(&full);
     let _ = std::fs::remove_dir_all(&cut);
+}
+
+/// `read_results` then `results_text` (what resume and merge do) gives back the bytes of a
+/// results file, floats whose last digit an inexact parser would change included.
+fn read_back_records_are_written_again_as_the_same_bytes(run_dir: &Path) {
+    let text = std::fs::read_to_string(run_dir.join(bench::RESULTS_FILE)).unwrap();
+    // The episode's simulated seconds (the last field before `timing`) set to HARD_FLOAT.
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let (head, tail) = lines[0].split_once(",\"timing\":").unwrap();
+    let at = head.rfind("\"sim_s\":").unwrap() + "\"sim_s\":".len();
+    lines[0] = format!("{}{HARD_FLOAT},\"timing\":{tail}", &head[..at]);
+    let file = run_dir.join("roundtrip.jsonl");
+    std::fs::write(&file, lines.join("\n") + "\n").unwrap();
+    let (records, _) = bench::read_results(&file).unwrap();
+    assert_eq!(records[0].sim_s.to_string(), HARD_FLOAT);
+    assert_eq!(
+        bench::results_text(&records).unwrap(),
+        std::fs::read_to_string(&file).unwrap(),
+        "records read back were written as other bytes"
+    );
+    std::fs::remove_file(&file).unwrap();
+}
+
+/// `handme bench` arguments for the small scene with the oracle, into `out`.
+fn oracle_args(out: &str, episodes: &str) -> Vec<String> {
+    let scene = small_scene().to_string_lossy().to_string();
+    [
+        "bench",
+        &scene,
+        "--episodes",
+        episodes,
+        "--seed",
+        "7",
+        "--retriever",
+        "oracle",
+        "--jobs",
+        "1",
+        "--out",
+        out,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+/// Waits (up to 120 s) until `path` exists or `child` has exited.
+fn wait_for_file(path: &Path, child: &mut std::process::Child) {
+    let t0 = Instant::now();
+    while !path.exists() && t0.elapsed() < Duration::from_secs(120) {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// One run per folder: a run holds `bench.lock` (its pid and host); a second `bench` into
+/// the folder exits 1 naming the first and changes nothing; the lock of a killed run is
+/// taken over; a lock of another host is never taken over.
+#[test]
+fn a_second_run_into_a_busy_folder_is_refused_and_a_killed_runs_lock_taken_over() {
+    let out = tmp_dir("lock");
+    let out_s = out.to_string_lossy().to_string();
+    let lock = out.join(bench::LOCK_FILE);
+    let busy = oracle_args(&out_s, "40");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_handme"))
+        .args(&busy)
+        .current_dir(root())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_file(&out.join(bench::MANIFEST_FILE), &mut child);
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the first run ended early"
+    );
+    let owner: bench::LockOwner =
+        serde_json::from_str(&std::fs::read_to_string(&lock).unwrap()).unwrap();
+    assert_eq!(owner.pid, child.id());
+    assert_eq!(owner.host, bench::host_name());
+
+    // A second run, fresh or resumed, is refused while the first runs.
+    let manifest = std::fs::read(out.join(bench::MANIFEST_FILE)).unwrap();
+    for extra in [None, Some("--resume")] {
+        let owned = oracle_args(&out_s, "1");
+        let mut args: Vec<&str> = owned.iter().map(String::as_str).collect();
+        args.extend(extra);
+        let (code, _, stderr) = handme(&args);
+        assert_eq!(code, 1, "{stderr}");
+        assert!(
+            stderr.contains(&format!("pid {} on host {}", owner.pid, owner.host))
+                && stderr.contains("bench.lock"),
+            "{stderr}"
+        );
+        assert_eq!(
+            std::fs::read(out.join(bench::MANIFEST_FILE)).unwrap(),
+            manifest
+        );
+    }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the first run was disturbed"
+    );
+
+    // SIGKILL leaves the lock behind; the next run sees its process is gone and takes over.
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(lock.exists(), "a killed run cannot remove its lock");
+    let owned = oracle_args(&out_s, "1");
+    let args: Vec<&str> = owned.iter().map(String::as_str).collect();
+    let (code, _, stderr) = handme(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(untimed(&out.join(bench::RESULTS_FILE)).len(), 1);
+    assert!(!lock.exists(), "a finished run removes its lock");
+
+    // A lock of another host: its process cannot be checked from here.
+    let elsewhere = bench::LockOwner {
+        pid: 1,
+        host: "elsewhere.invalid".into(),
+    };
+    std::fs::write(&lock, serde_json::to_string(&elsewhere).unwrap()).unwrap();
+    let (code, _, stderr) = handme(&args);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("pid 1 on host elsewhere.invalid"),
+        "{stderr}"
+    );
+    assert!(lock.exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A default `handme bench` where no `XDG_RUNTIME_DIR` is set (a container, a cron job, CI)
+/// prints only handme's own lines on stderr: no Vulkan loader or driver noise such as
+/// libwayland's `error: XDG_RUNTIME_DIR is invalid or not set in the environment.`.
+#[test]
+fn bench_without_a_runtime_dir_prints_only_its_own_lines_on_stderr() {
+    let out = tmp_dir("stderr");
+    let scene = small_scene().to_string_lossy().to_string();
+    let out_s = out.to_string_lossy().to_string();
+    let output = Command::new(env!("CARGO_BIN_EXE_handme"))
+        .args([
+            "bench",
+            &scene,
+            "--episodes",
+            "1",
+            "--jobs",
+            "1",
+            "--out",
+            &out_s,
+        ])
+        .current_dir(root())
+        .env_remove("XDG_RUNTIME_DIR")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    // Without a terminal handme prints one line: what it runs and where (no progress bar).
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert!(
+        lines.len() == 1 && lines[0].starts_with("bench: 1 scene(s), retriever embedding"),
+        "stderr has lines that are not handme's:\n{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
@@ -294,13 +517,27 @@ fn merged_shards_equal_the_unsharded_run() {
         dirs.push(d);
     }
     let merged = tmp_dir("merged");
+    // A folder that a live run holds is refused (this process's own lock stands for it).
+    std::fs::create_dir_all(&merged).unwrap();
+    let held = bench::RunLock::acquire(&merged).unwrap();
+    let err = bench::merge(&dirs, &merged).unwrap_err();
+    assert!(matches!(err, bench::BenchError::Locked { .. }), "{err}");
+    assert!(
+        !merged.join(bench::RESULTS_FILE).exists(),
+        "nothing written"
+    );
+    drop(held);
+    assert!(
+        !merged.join(bench::LOCK_FILE).exists(),
+        "a dropped lock is removed"
+    );
     // Missing a shard is refused.
     let lib_err = bench::merge(&dirs[..2], &merged).unwrap_err().to_string();
     assert!(lib_err.contains("3/3"), "{lib_err}");
     let (_, summary) = bench::merge(&dirs, &merged).unwrap();
-    assert_eq!(
-        untimed(&merged.join(bench::RESULTS_FILE)),
-        untimed(&whole.join(bench::RESULTS_FILE))
+    assert_same_records(
+        &merged.join(bench::RESULTS_FILE),
+        &whole.join(bench::RESULTS_FILE),
     );
     let strip = |s: &bench::Summary| {
         let mut v = serde_json::to_value(s).unwrap();
@@ -347,7 +584,7 @@ fn the_example_policy_runs_the_benchmark() {
         assert!(rec.retriever.starts_with("external:"));
         assert!(
             !matches!(
-                rec.failure.as_deref(),
+                rec.failure.map(EpisodeFailure::as_str),
                 Some("policy_error" | "policy_timeout")
             ),
             "{:?}: {}",
@@ -382,7 +619,7 @@ fn broken_policies_fail_only_their_episodes_with_the_right_reason() {
         assert_eq!(r.records.len(), 2, "{policy}: the run went on");
         for rec in &r.records {
             assert_eq!(
-                rec.failure.as_deref(),
+                rec.failure.map(EpisodeFailure::as_str),
                 Some(reason),
                 "{policy}: {}",
                 rec.failure_detail
@@ -408,7 +645,11 @@ fn a_policy_that_crashes_on_one_episode_is_restarted_for_the_next() {
         3,
         20.0,
     );
-    let failures: Vec<Option<&str>> = r.records.iter().map(|r| r.failure.as_deref()).collect();
+    let failures: Vec<Option<&str>> = r
+        .records
+        .iter()
+        .map(|r| r.failure.map(EpisodeFailure::as_str))
+        .collect();
     assert_eq!(failures[1], Some("policy_error"), "{failures:?}");
     for k in [0, 2] {
         assert_ne!(failures[k], Some("policy_error"), "{failures:?}");
@@ -625,13 +866,21 @@ fn a_target_out_of_view_fails_as_not_visible() {
             .collect();
         assert_eq!(seen, ["scissors"], "only the scissors are in view: {r:?}");
         if r.candidates.iter().any(|c| c.affords && c.visible) {
-            assert_ne!(r.failure.as_deref(), Some("target_not_visible"), "{r:?}");
+            assert_ne!(
+                r.failure.map(EpisodeFailure::as_str),
+                Some("target_not_visible"),
+                "{r:?}"
+            );
             continue;
         }
         hidden += 1;
         assert_ne!(r.verb, "cut", "the scissors in view answer \"cut\"");
         assert!(!r.retrieval_top1 && !r.end_to_end_success);
-        assert_eq!(r.failure.as_deref(), Some("target_not_visible"), "{r:?}");
+        assert_eq!(
+            r.failure.map(EpisodeFailure::as_str),
+            Some("target_not_visible"),
+            "{r:?}"
+        );
         assert!(
             r.failure_detail.contains("mug") && r.failure_detail.contains(&r.verb),
             "{}",
@@ -642,4 +891,93 @@ fn a_target_out_of_view_fails_as_not_visible() {
     }
     assert!(hidden > 0, "some episode asks for the mug's verbs");
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The oracle is the one retriever given the ground truth, through its own table
+/// (`GroundTruth`, which `run_episode` fills): without it the oracle fails the episode
+/// rather than guess.
+#[test]
+fn the_oracle_reads_the_truth_from_its_own_table() {
+    use handme::bench::{Candidate, GroundTruth, Observation, OracleRetriever, Retriever};
+    let cand = |name: &str| Candidate {
+        name: name.to_string(),
+        instance_id: 16,
+        crop: image::RgbImage::new(4, 4),
+        crop_png: PathBuf::from("c.png"),
+        box_px: [0, 0, 4],
+        visible_px: 16,
+        occluded_fraction: 0.0,
+        flagged_low_visibility: false,
+    };
+    let obs = Observation {
+        episode_id: "small/0000".into(),
+        command: "Hand me something to cut".into(),
+        candidates: vec![cand("mug_0"), cand("knife_1"), cand("banana_2")],
+        camera: Value::Null,
+        rgb_png: None,
+        depth_png: None,
+    };
+    let truth = GroundTruth::new();
+    let mut oracle = OracleRetriever::new(truth.clone());
+    let err = oracle.score(&obs).unwrap_err();
+    assert_eq!(err.reason(), EpisodeFailure::PolicyError);
+    assert!(err.to_string().contains("small/0000"), "{err}");
+    let affords = [("mug_0", false), ("knife_1", true), ("banana_2", false)];
+    truth.set("small/0000", affords.map(|(n, a)| (n.to_string(), a)));
+    assert_eq!(oracle.score(&obs).unwrap(), [0.0, 1.0, 0.0]);
+    // Each episode's truth is read once.
+    assert!(oracle.score(&obs).is_err());
+}
+
+/// README's table of failure reasons is exactly `EpisodeFailure` (whose JSON names serde
+/// derives from the enum), `grasp_error` included; the grasp's own reasons are among them.
+#[test]
+fn readme_lists_every_failure_reason() {
+    let names: std::collections::BTreeSet<&str> =
+        EpisodeFailure::ALL.iter().map(|f| f.as_str()).collect();
+    assert_eq!(names.len(), EpisodeFailure::ALL.len());
+    // serde's own list of the enum's variants (its error for an unknown one).
+    let err = serde_json::from_str::<EpisodeFailure>("\"?\"")
+        .unwrap_err()
+        .to_string();
+    let serde_names: std::collections::BTreeSet<&str> = err
+        .split("expected one of")
+        .nth(1)
+        .expect(&err)
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .collect();
+    assert_eq!(serde_names, names, "EpisodeFailure::ALL misses a variant");
+    for f in EpisodeFailure::ALL {
+        let json = serde_json::to_string(&f).unwrap();
+        assert_eq!(json, format!("\"{f}\""));
+        assert_eq!(serde_json::from_str::<EpisodeFailure>(&json).unwrap(), f);
+    }
+    use handme::grasp::FailureReason as R;
+    for g in [
+        R::NoGraspCandidate,
+        R::IkFailed,
+        R::PlanFailed,
+        R::Collision,
+        R::Slipped,
+        R::Dropped,
+        R::SimUnstable,
+    ] {
+        assert_eq!(EpisodeFailure::from(g).as_str(), g.as_str());
+    }
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let section = readme
+        .split("### Failure reasons")
+        .nth(1)
+        .and_then(|s| s.split("\n#").next())
+        .expect("README has a Failure reasons section");
+    let listed: Vec<&str> = section
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split('`').next())
+        .collect();
+    let listed_set: std::collections::BTreeSet<&str> = listed.iter().copied().collect();
+    assert_eq!(listed.len(), listed_set.len(), "a reason listed twice");
+    assert_eq!(listed_set, names, "README's failure reasons");
 }

@@ -8,6 +8,7 @@ mod builtin;
 mod episode;
 mod error;
 mod external;
+mod lock;
 mod markdown;
 mod metrics;
 mod policy;
@@ -16,7 +17,8 @@ mod report;
 mod runner;
 
 pub use builtin::{
-    EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
+    EmbeddingRetriever, GroundTruth, OracleRetriever, RandomRetriever, RetrieverSpec,
+    ScriptedGrasper,
 };
 pub use episode::{
     AnswerRule, Answers, EpisodeContext, EpisodeSpec, episode_dir, episode_scene, load_scene_robot,
@@ -24,13 +26,14 @@ pub use episode::{
 };
 pub use error::BenchError;
 pub use external::{ExternalRetriever, PROTOCOL_VERSION, kill_policy_processes};
+pub use lock::{LOCK_FILE, LockOwner, RunLock, host_name, release_run_lock};
 pub use markdown::summary_markdown;
 pub use metrics::{
     ClusterInterval, GraspClassStats, GroupStats, RunInfo, SideStats, StageTiming, Summary,
     TimingSummary, cluster_bootstrap, summarize, wilson_interval,
 };
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
-pub use record::{CandidateRecord, EpisodeRecord, GraspRecord, Timing};
+pub use record::{CandidateRecord, EpisodeFailure, EpisodeRecord, GraspRecord, Timing};
 pub use report::{write_atomic, write_report_html, write_summary_files};
 pub use runner::{
     BenchConfig, MANIFEST_FILE, Manifest, ManifestScene, POLICY_LOG_FILE, ProgressFn, RESULTS_FILE,

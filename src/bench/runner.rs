@@ -17,7 +17,8 @@ use crate::render::{AdapterChoice, CropConfig, CropMode, RenderConfig, Renderer}
 use crate::scene::{Scene, load_scene};
 
 use super::builtin::{
-    EmbeddingRetriever, OracleRetriever, RandomRetriever, RetrieverSpec, ScriptedGrasper,
+    EmbeddingRetriever, GroundTruth, OracleRetriever, RandomRetriever, RetrieverSpec,
+    ScriptedGrasper,
 };
 use super::episode::{
     AnswerRule, Answers, EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes,
@@ -25,6 +26,7 @@ use super::episode::{
 };
 use super::error::BenchError;
 use super::external::ExternalRetriever;
+use super::lock::{LOCK_FILE, RunLock};
 use super::metrics::{RunInfo, Summary, summarize};
 use super::policy::Retriever;
 use super::record::EpisodeRecord;
@@ -470,11 +472,15 @@ pub struct RunOutput {
 /// Progress after each episode: done, total, the record.
 pub type ProgressFn<'a> = dyn Fn(usize, usize, &EpisodeRecord) + Sync + 'a;
 
-fn make_retriever(cfg: &BenchConfig) -> Result<Box<dyn Retriever>, BenchError> {
+/// The run's retriever; an oracle reads the ground truth from `truth`.
+fn make_retriever(
+    cfg: &BenchConfig,
+    truth: &GroundTruth,
+) -> Result<Box<dyn Retriever>, BenchError> {
     Ok(match &cfg.retriever {
         RetrieverSpec::Embedding { model_dir } => Box::new(EmbeddingRetriever::load(model_dir)?),
         RetrieverSpec::Random => Box::new(RandomRetriever::new(cfg.seed)),
-        RetrieverSpec::Oracle => Box::new(OracleRetriever),
+        RetrieverSpec::Oracle => Box::new(OracleRetriever::new(truth.clone())),
         RetrieverSpec::External { command } => Box::new(ExternalRetriever::new(
             command,
             cfg.policy_timeout_s,
@@ -483,13 +489,9 @@ fn make_retriever(cfg: &BenchConfig) -> Result<Box<dyn Retriever>, BenchError> {
     })
 }
 
-/// Prepares the run folder: a new run clears an earlier handme run there (never a folder
-/// that is not one); a resumed run checks that its manifest matches and keeps its complete
-/// records. Returns the records kept.
-fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeRecord>, BenchError> {
-    let out = &cfg.out;
-    let results = out.join(RESULTS_FILE);
-    let man = out.join(MANIFEST_FILE);
+/// Creates the run folder if need be and takes it for this run ([`RunLock`]): one run per
+/// folder.
+fn lock_out(out: &Path) -> Result<RunLock, BenchError> {
     if out.exists() && !out.is_dir() {
         return Err(BenchError::InvalidArgument {
             field: "--out".into(),
@@ -497,6 +499,17 @@ fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeReco
             expected: "a folder (this is a file)".into(),
         });
     }
+    std::fs::create_dir_all(out).map_err(|e| BenchError::io(out, e))?;
+    RunLock::acquire(out)
+}
+
+/// Prepares the run folder (locked by this run): a new run clears an earlier handme run
+/// there (never a folder that is not one); a resumed run checks that its manifest matches
+/// and keeps its complete records. Returns the records kept.
+fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeRecord>, BenchError> {
+    let out = &cfg.out;
+    let results = out.join(RESULTS_FILE);
+    let man = out.join(MANIFEST_FILE);
     if cfg.resume && man.exists() {
         let old = Manifest::load(out)?;
         if &old != manifest {
@@ -534,8 +547,7 @@ fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeReco
     if out.is_dir() {
         let has_files = std::fs::read_dir(out)
             .map_err(|e| BenchError::io(out, e))?
-            .next()
-            .is_some();
+            .any(|e| e.is_ok_and(|e| e.file_name() != LOCK_FILE));
         if has_files && !man.exists() {
             return Err(BenchError::InvalidArgument {
                 field: "--out".into(),
@@ -571,7 +583,9 @@ fn prepare_out(cfg: &BenchConfig, manifest: &Manifest) -> Result<Vec<EpisodeReco
 /// Runs the benchmark (or the shard of it that `cfg.shard` names) into `cfg.out`, calling
 /// `progress` after each episode. Episodes already in the folder are skipped when
 /// `cfg.resume`. At the end `results.jsonl` holds every record of the folder sorted by
-/// index (the same bytes, timing apart, whatever `jobs`, interruptions and resumes).
+/// index (the same bytes, timing apart, whatever `jobs`, interruptions and resumes). The
+/// folder is locked while the run lasts (`bench.lock`): a folder another live run holds is
+/// [`BenchError::Locked`].
 pub fn run(
     cfg: &BenchConfig,
     lib: &ObjectLibrary,
@@ -593,6 +607,8 @@ pub fn run(
         });
     }
     let suite = load_suite(cfg, lib)?;
+    // Held until the run returns; a killed run's lock is taken over by the next.
+    let _lock = lock_out(&cfg.out)?;
     let kept = prepare_out(cfg, &suite.manifest)?;
     let manifest_text = serde_json::to_string_pretty(&suite.manifest)
         .map_err(|e| BenchError::Setup(e.to_string()))?;
@@ -634,6 +650,9 @@ pub fn run(
         .filter(|w: &f64| w.is_finite() && *w >= 0.0)
         .unwrap_or(0.0);
     let restarts = AtomicUsize::new(0);
+    // Only the oracle is given the episodes' ground truth.
+    let truth = GroundTruth::new();
+    let oracle_truth = matches!(cfg.retriever, RetrieverSpec::Oracle).then_some(&truth);
     let results_path = cfg.out.join(RESULTS_FILE);
     let mut file = std::fs::OpenOptions::new()
         .create(true)
@@ -649,13 +668,13 @@ pub fn run(
     std::thread::scope(|s| {
         for _ in 0..jobs {
             let tx = tx.clone();
-            let (todo, next, suite, restarts) = (&todo, &next, &suite, &restarts);
+            let (todo, next, suite, restarts, truth) = (&todo, &next, &suite, &restarts, &truth);
             s.spawn(move || {
                 let result = (|| -> Result<(), BenchError> {
                     if next.load(Ordering::SeqCst) >= todo.len() {
                         return Ok(());
                     }
-                    let mut retriever = make_retriever(cfg)?;
+                    let mut retriever = make_retriever(cfg, truth)?;
                     let mut grasper = ScriptedGrasper::default();
                     let mut renderers: Vec<((u64, u64), Renderer)> = Vec::new();
                     loop {
@@ -690,6 +709,7 @@ pub fn run(
                             run_dir: &cfg.out,
                             crop,
                             keep_frames,
+                            ground_truth: oracle_truth,
                         };
                         let rec =
                             run_episode(spec, &ctx, renderer, retriever.as_mut(), &mut grasper)?;
@@ -857,7 +877,8 @@ fn environment(
 /// the same run (same manifest but for the shard, distinct shards, all of them), that every
 /// episode is there exactly once, copies the episodes' files and writes the results and the
 /// summary, which equal those of one unsharded run (timing apart). Wall time is the sum of
-/// the shards' (the time one machine would have needed).
+/// the shards' (the time one machine would have needed). `out` is locked like a run's
+/// folder ([`BenchError::Locked`] while a run writes there).
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summary), BenchError> {
     if dirs.is_empty() {
         return Err(BenchError::InvalidArgument {
@@ -959,7 +980,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Vec<EpisodeRecord>, Summar
             ),
         });
     }
-    std::fs::create_dir_all(out).map_err(|e| BenchError::io(out, e))?;
+    // The merged folder is a run folder too: nothing else may write into it meanwhile.
+    let _lock = lock_out(out)?;
     // The episodes' files (crops, frames), so that the merged report shows them.
     for d in shards.values() {
         copy_tree(&d.join("episodes"), &out.join("episodes"))?;
