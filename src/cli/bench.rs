@@ -227,8 +227,10 @@ fn end_policies_on_signal(out_dir: &std::path::Path) {
     let out = out_dir.display().to_string();
     let dir = out_dir.to_path_buf();
     let _ = ctrlc::set_handler(move || {
-        let n = bench::kill_policy_processes();
+        // The lock before the policies: once they are gone the episode fails and the run
+        // can end on its own, racing this exit; that window stays as short as it was.
         bench::release_run_lock(&dir);
+        let n = bench::kill_policy_processes();
         eprintln!(
             "\nhandme bench: interrupted; ended {n} policy process(es). \
              Continue with the same command and --resume --out {out}"
