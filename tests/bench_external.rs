@@ -401,7 +401,10 @@ fn a_signal_to_handme_bench_ends_its_policy_processes() {
     };
     // The policy has its first request once handme waits on it; a moment more is harmless.
     std::thread::sleep(Duration::from_millis(300));
-    assert!(out.join(handme::bench::LOCK_FILE).exists(), "the run holds its folder");
+    assert!(
+        out.join(handme::bench::LOCK_FILE).exists(),
+        "the run holds its folder"
+    );
     let sent = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
