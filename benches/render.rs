@@ -52,9 +52,8 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
-    // The peers' real YCB scans (when ../shared/assets has them), at the default level of
-    // detail and as loaded.
-    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/assets");
+    // The bundled real YCB scans, at the default level of detail and as loaded.
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("objects");
     let mut lib = match handme::assets::ObjectLibrary::bundled() {
         Ok(lib) => lib,
         Err(e) => {

@@ -2,10 +2,12 @@
 //! asked for by their use ("hand me something to cut").
 //!
 //! The library is layered; each module is one stage with a facade (see `ARCHITECTURE.md`):
-//! `scene` → `assets` → `sim` → `render` → `lang`/`model` → `grasp` → `bench`.
+//! `scene` → `assets` → `sim` → `render` → `lang`/`model` → `grasp` → `bench`; `data` finds
+//! the folder of the bundled files (models, objects, scenes, robots).
 
 pub mod assets;
 pub mod bench;
+pub mod data;
 pub mod grasp;
 pub mod lang;
 pub mod model;

@@ -79,7 +79,7 @@ const RECORD_FIELDS: &[&str] = &[
 #[test]
 fn an_embedding_episode_completes_with_every_field() {
     let out = tmp_dir("e2e");
-    let model = handme::model::bundled_model_dir();
+    let model = handme::model::bundled_model_dir().unwrap();
     let cfg = config(&out, RetrieverSpec::Embedding { model_dir: model }, 1, 1);
     let res = run(&cfg);
     assert_eq!(res.records.len(), 1);
@@ -155,6 +155,8 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
         "oracle",
         "--jobs",
         "1",
+        // The uninterrupted run is the library's, with the proxies.
+        "--proxies",
         "--out",
         &cut_s,
     ];
@@ -492,15 +494,11 @@ fn planned_episodes_follow_the_candidate_rule_with_fetchable_answers() {
     assert_ne!(other.episodes, suite.episodes);
 }
 
-/// `--assets`: the episodes use the real scans of the classes that have one (recorded in
-/// `run.json`), the grasps are still friction grasps on them, and a resume without the
-/// assets is refused because the objects would differ.
+/// By default the episodes use the bundled real scans of the classes that have one (named
+/// in `run.json`, `summary.json` and each candidate's record), and a resume with
+/// `--proxies` is refused because the objects would differ.
 #[test]
-fn bench_with_assets_uses_the_real_scans() {
-    let Some(shared) = crate::common::shared() else {
-        return;
-    };
-    let assets_dir = shared.join("assets").to_string_lossy().to_string();
+fn bench_uses_the_bundled_scans_by_default() {
     let out = tmp_dir("scans");
     let out_s = out.to_string_lossy().to_string();
     let scene = small_scene().to_string_lossy().to_string();
@@ -514,8 +512,6 @@ fn bench_with_assets_uses_the_real_scans() {
         "--jobs",
         "1",
         "--json",
-        "--assets",
-        &assets_dir,
         "--out",
         &out_s,
     ];
@@ -524,16 +520,39 @@ fn bench_with_assets_uses_the_real_scans() {
     assert!(stderr.contains("real scans from"), "{stderr}");
     assert_eq!(json["episodes"], 2, "{json}");
     let manifest = bench::Manifest::load(&out).unwrap();
-    for id in ["mug", "banana", "tomato_soup_can", "scissors", "hammer"] {
-        assert!(
-            manifest.scans.contains(&id.to_string()),
-            "{:?}",
-            manifest.scans
-        );
+    let bundled = crate::common::ycb_assets().join("ycb");
+    for (id, ycb) in [
+        ("mug", "025_mug"),
+        ("banana", "011_banana"),
+        ("tomato_soup_can", "005_tomato_soup_can"),
+        ("scissors", "037_scissors"),
+        ("hammer", "048_hammer"),
+    ] {
+        let s = manifest.scans.iter().find(|s| s.class == id);
+        let s = s.unwrap_or_else(|| panic!("{id} not in {:?}", manifest.scans));
+        assert_eq!(s.ycb, ycb);
+        assert!(s.dir.ends_with(ycb) && s.dir.starts_with(&bundled), "{s:?}");
+        assert!(s.dir.join("textured.obj").is_file(), "{s:?}");
     }
+    assert_eq!(
+        json["config"]["scans"].as_array().map(Vec::len),
+        Some(manifest.scans.len())
+    );
+    // Every candidate of a class with a scan names it; the others are proxies.
+    let records = untimed(&out.join(bench::RESULTS_FILE));
+    let mut scanned = 0;
+    for c in records
+        .iter()
+        .flat_map(|r| r["candidates"].as_array().unwrap())
+    {
+        let expected = manifest.scans.iter().find(|s| s.class == c["class_id"]);
+        let scan = c["scan"].as_str();
+        assert_eq!(scan, expected.map(|s| s.ycb.as_str()), "{c}");
+        scanned += usize::from(scan.is_some());
+    }
+    assert!(scanned > 0, "no candidate was a scan");
     // The scans were drawn at the default level of detail, which is recorded too.
     assert_eq!(manifest.lod_error_m, 0.0002, "{manifest:?}");
-    let records = untimed(&out.join(bench::RESULTS_FILE));
     assert_eq!(records.len(), 2);
     let exact: Vec<&str> = args
         .iter()
@@ -543,14 +562,13 @@ fn bench_with_assets_uses_the_real_scans() {
     let (code, _, stderr) = handme(&exact);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("lod_error_m"), "{stderr}");
-    // Without the assets the objects are the proxies: not the same run.
-    let no_assets: Vec<&str> = args
+    // With --proxies the objects are the proxies: not the same run.
+    let proxies: Vec<&str> = args
         .iter()
         .copied()
-        .filter(|a| *a != "--assets" && *a != assets_dir.as_str())
-        .chain(["--resume"])
+        .chain(["--resume", "--proxies"])
         .collect();
-    let (code, _, stderr) = handme(&no_assets);
+    let (code, _, stderr) = handme(&proxies);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("scans"), "{stderr}");
     let _ = std::fs::remove_dir_all(&out);

@@ -27,6 +27,7 @@ fn cand(
     CandidateRecord {
         name: name.to_string(),
         class_id: class.to_string(),
+        scan: None,
         affords,
         visible: score.is_some(),
         score,

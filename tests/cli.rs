@@ -114,7 +114,7 @@ fn malformed_urdf_is_a_user_error() {
 
 #[test]
 fn objects_lists_every_class_and_check_passes() {
-    let (code, json, stderr) = handme(&["objects", "--check", "--json"]);
+    let (code, json, stderr) = handme(&["objects", "--check", "--json", "--proxies"]);
     assert_eq!(code, 0, "{stderr}");
     let classes = json["classes"].as_array().unwrap();
     assert!(classes.len() >= 60);
@@ -127,12 +127,8 @@ fn objects_lists_every_class_and_check_passes() {
 }
 
 #[test]
-fn objects_with_assets_marks_ycb_sources() {
-    let Some(shared) = crate::common::shared() else {
-        return;
-    };
-    let assets = shared.join("assets");
-    let (code, json, stderr) = handme(&["objects", "--json", "--assets", assets.to_str().unwrap()]);
+fn objects_marks_the_bundled_ycb_sources() {
+    let (code, json, stderr) = handme(&["objects", "--json"]);
     assert_eq!(code, 0, "{stderr}");
     let classes = json["classes"].as_array().unwrap();
     let ycb = classes.iter().filter(|c| c["source"] == "ycb").count();
@@ -183,7 +179,7 @@ fn perf_reports_each_stage_with_its_sample_count_and_scans() {
         "0",
     ];
     let mut args = quick.to_vec();
-    args.extend(["--msaa", "1"]);
+    args.extend(["--msaa", "1", "--proxies"]);
     let (code, json, stderr) = handme(&args);
     assert_eq!(code, 0, "{stderr}");
     assert_eq!(json["render_msaa_samples"], 1);
@@ -208,13 +204,8 @@ fn perf_reports_each_stage_with_its_sample_count_and_scans() {
         "{stderr}"
     );
 
-    // With real assets the reference scene's objects are the peers' YCB scans.
-    let Some(shared) = crate::common::shared() else {
-        return;
-    };
-    let assets = shared.join("assets");
+    // By default the reference scene's objects are the bundled YCB scans.
     let mut args = quick.to_vec();
-    args.extend(["--assets", assets.to_str().unwrap()]);
     let (code, json, stderr) = handme(&args);
     assert_eq!(code, 0, "{stderr}");
     assert_eq!(json["render_msaa_samples"], 4);
@@ -251,4 +242,86 @@ fn a_bad_level_of_detail_is_a_user_error() {
         );
         assert!(stderr.contains("from 0"), "{stderr}");
     }
+}
+
+/// `handme` from `dir`, as the program at `exe`, with `HANDME_DATA` set to `data` (unset when
+/// `None`) and no other data override: exit code and stderr.
+fn installed(exe: &Path, dir: &Path, data: Option<&Path>, args: &[&str]) -> (i32, String) {
+    let mut cmd = Command::new(exe);
+    cmd.args(args).current_dir(dir);
+    for var in [
+        "HANDME_DATA",
+        "HANDME_OBJECTS",
+        "HANDME_MODEL",
+        "HANDME_ASSETS",
+    ] {
+        cmd.env_remove(var);
+    }
+    if let Some(d) = data {
+        cmd.env("HANDME_DATA", d);
+    }
+    let out = cmd.output().expect("the copied handme runs");
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    (out.status.code().unwrap_or(-1), stderr)
+}
+
+/// A binary outside the source tree finds its data through `HANDME_DATA` or beside itself
+/// (`../share/handme`), and without either says which folders it tried.
+#[cfg(unix)]
+#[test]
+fn a_binary_elsewhere_finds_its_data_through_handme_data() {
+    let tmp = std::env::temp_dir().join(format!("handme-installed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let (bin, work) = (tmp.join("bin"), tmp.join("work"));
+    std::fs::create_dir_all(&bin).unwrap();
+    std::fs::create_dir_all(&work).unwrap();
+    let exe = bin.join("handme");
+    if std::fs::hard_link(env!("CARGO_BIN_EXE_handme"), &exe).is_err() {
+        std::fs::copy(env!("CARGO_BIN_EXE_handme"), &exe).unwrap();
+    }
+    // Nothing beside it and nothing in the current folder: the error names every folder.
+    let (code, stderr) = installed(&exe, &work, None, &["robot"]);
+    assert_eq!(code, 1, "{stderr}");
+    for tried in [
+        bin.clone(),
+        tmp.clone(),
+        tmp.join("share/handme"),
+        work.clone(),
+    ] {
+        let shown = format!("{} (", tried.display());
+        assert!(
+            stderr.contains(&shown),
+            "{} not named in: {stderr}",
+            tried.display()
+        );
+    }
+    assert!(
+        stderr.contains("HANDME_DATA") && stderr.contains("models/default"),
+        "{stderr}"
+    );
+    // The setting names the data: the robot and the objects (with their scans) load.
+    let (code, stderr) = installed(&exe, &work, Some(&root()), &["robot"]);
+    assert_eq!(code, 0, "{stderr}");
+    let (code, stderr) = installed(&exe, &work, Some(&root()), &["objects", "--check"]);
+    assert_eq!(code, 0, "{stderr}");
+    // A setting naming the wrong folder is an error about that folder only.
+    let (code, stderr) = installed(&exe, &work, Some(&work), &["robot"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains(&format!("{} ($HANDME_DATA", work.display())),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains(&format!("{} (", bin.display())),
+        "{stderr}"
+    );
+    // Installed beside the executable (a prefix's share/handme): found without the setting.
+    let share = tmp.join("share/handme");
+    std::fs::create_dir_all(share.join("models")).unwrap();
+    for entry in ["models/default", "objects", "scenes", "robots"] {
+        std::os::unix::fs::symlink(root().join(entry), share.join(entry)).unwrap();
+    }
+    let (code, stderr) = installed(&exe, &work, None, &["robot"]);
+    assert_eq!(code, 0, "{stderr}");
+    let _ = std::fs::remove_dir_all(&tmp);
 }

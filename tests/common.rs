@@ -7,16 +7,16 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// `../shared` beside the project, or `None` (with a message on stderr) when it is absent, so
-/// that tests needing third-party data skip cleanly.
-pub fn shared() -> Option<PathBuf> {
-    let p = root().join("..").join("shared");
-    if p.join("assets").is_dir() {
-        Some(p)
-    } else {
-        eprintln!("skipping: ../shared/assets is absent (third-party test data)");
-        None
-    }
+/// The bundled assets folder of the YCB scans: `objects/`, whose `ycb/<id>_<name>/` hold the
+/// 23 scans shipped with handme.
+pub fn ycb_assets() -> PathBuf {
+    root().join("objects")
+}
+
+/// The bundled iiwa 14 folder: Drake's visual meshes (`meshes/visual/`) and its visual-only
+/// URDF (`iiwa14_drake.urdf`), beside handme's own `iiwa14.urdf`.
+pub fn iiwa_dir() -> PathBuf {
+    root().join("robots/iiwa14")
 }
 
 /// Runs the `handme` binary in the project root: exit code, stdout parsed as JSON (`Null`

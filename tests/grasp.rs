@@ -430,7 +430,7 @@ mod in_world {
         ]
         .map(String::from)
         .to_vec();
-        let r = grasp_bench(&lib, 1, 0, None, &classes, &GraspConfig::default())
+        let r = grasp_bench(&lib, 1, 0, &[], &classes, &GraspConfig::default())
             .unwrap_or_else(|e| panic!("{e}"));
         eprintln!(
             "subset: {}/{} median plan {:.1} ms sim/real {:.1} failures {:?}",
@@ -481,7 +481,7 @@ mod in_world {
             &lib,
             1,
             0,
-            None,
+            &[],
             &["tomato_soup_cam".to_string()],
             &GraspConfig::default(),
         );

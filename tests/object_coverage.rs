@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use handme::assets::ObjectLibrary;
 
-use crate::common::{root, shared};
+use crate::common::{root, ycb_assets};
 
 /// The eleven verbs of the paper's YCB subset (Nguyen et al., RSS 2020).
 const YCB_VERBS: [&str; 11] = [
@@ -130,16 +130,16 @@ fn urdf_mass_kg(path: &Path) -> f64 {
         .unwrap_or_else(|e| panic!("{}: mass {:?}: {e}", path.display(), &rest[..end]))
 }
 
-/// The YCB scan folders under `../shared/assets/ycb` (sorted), or `None` when absent.
-fn ycb_scan_dirs() -> Option<Vec<PathBuf>> {
-    let ycb = shared()?.join("assets").join("ycb");
+/// The bundled YCB scan folders under `objects/ycb` (sorted).
+fn ycb_scan_dirs() -> Vec<PathBuf> {
+    let ycb = ycb_assets().join("ycb");
     let mut dirs: Vec<PathBuf> = fs::read_dir(&ycb)
-        .ok()?
+        .unwrap_or_else(|e| panic!("{}: {e}", ycb.display()))
         .map(|e| e.expect("directory entry").path())
         .filter(|p| p.join("model.urdf").is_file())
         .collect();
     dirs.sort();
-    Some(dirs)
+    dirs
 }
 
 #[test]
@@ -237,7 +237,7 @@ fn ungraspable_classes_say_why() {
 
 #[test]
 fn every_ycb_scan_has_exactly_one_class_with_its_mass() {
-    let Some(dirs) = ycb_scan_dirs() else { return };
+    let dirs = ycb_scan_dirs();
     assert!(!dirs.is_empty(), "no YCB scan folders found");
     let files = class_files();
     for dir in dirs {
@@ -272,7 +272,7 @@ fn every_ycb_scan_has_exactly_one_class_with_its_mass() {
 
 #[test]
 fn ycb_proxies_match_their_scans_sorted_extents_within_fifteen_percent() {
-    let Some(dirs) = ycb_scan_dirs() else { return };
+    let dirs = ycb_scan_dirs();
     let lib = ObjectLibrary::load_dir(&objects_dir())
         .unwrap_or_else(|e| panic!("bundled classes do not load: {e}"));
     let mut checked = 0;

@@ -545,7 +545,7 @@ fn library_queries() {
 
 #[test]
 fn bundled_library_builds_every_class() {
-    let dir = ObjectLibrary::bundled_dir();
+    let dir = ObjectLibrary::bundled_dir().unwrap();
     let has_files = std::fs::read_dir(&dir)
         .map(|rd| {
             rd.flatten()

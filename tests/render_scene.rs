@@ -47,17 +47,14 @@ fn have_adapter() -> bool {
 
 #[test]
 fn ycb_scan_from_the_asset_loader_renders_with_its_texture() {
-    let Some(shared) = common::shared() else {
-        return;
-    };
     let Some(mut r) = renderer_or_skip() else {
         return;
     };
-    let entries = assets::discover_ycb(&assets::ycb_root(&shared.join("assets"))).unwrap();
-    let Some(entry) = entries.iter().find(|e| e.id == "005_tomato_soup_can") else {
-        eprintln!("skipping: no 005_tomato_soup_can scan");
-        return;
-    };
+    let entries = assets::discover_ycb(&assets::ycb_root(&crate::common::ycb_assets())).unwrap();
+    let entry = entries
+        .iter()
+        .find(|e| e.id == "005_tomato_soup_can")
+        .expect("the bundled 005_tomato_soup_can scan");
     let scan = assets::load_ycb(entry).unwrap();
     assert!(
         scan.visual

@@ -10,7 +10,7 @@ use nalgebra::{Isometry3, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::common::{root, shared};
+use crate::common::{iiwa_dir, root};
 
 const POS_TOL_M: f64 = 1e-6;
 const ROT_TOL_RAD: f64 = 1e-6;
@@ -45,12 +45,8 @@ fn random_config(model: &RobotModel, rng: &mut ChaCha8Rng) -> BTreeMap<String, f
 
 #[test]
 fn fk_matches_reference_iiwa14() {
-    let Some(shared) = shared() else { return };
-    let theirs = load_robot(
-        &shared.join("assets/iiwa14/iiwa14.urdf"),
-        &PackagePath::new(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let theirs = load_robot(&iiwa_dir().join("iiwa14_drake.urdf"), &PackagePath::new())
+        .unwrap_or_else(|e| panic!("{e}"));
     let mine = ours("iiwa14/iiwa14.urdf");
     let mut rng = ChaCha8Rng::seed_from_u64(20261213);
     let mut pairs: Vec<(String, String)> = (1..=7)
@@ -90,9 +86,8 @@ fn flange_is_1_306_m_above_base_at_zero() {
 }
 
 #[test]
-fn shared_iiwa14_loads_with_drake_tags_and_all_meshes_exist() {
-    let Some(shared) = shared() else { return };
-    let path = shared.join("assets/iiwa14/iiwa14.urdf");
+fn drake_iiwa14_loads_with_drake_tags_and_all_meshes_exist() {
+    let path = iiwa_dir().join("iiwa14_drake.urdf");
     let model = load_robot(&path, &PackagePath::new()).unwrap_or_else(|e| panic!("{e}"));
     let text = std::fs::read_to_string(&path).unwrap();
     let meshes: Vec<&PathBuf> = model
@@ -105,7 +100,9 @@ fn shared_iiwa14_loads_with_drake_tags_and_all_meshes_exist() {
         })
         .collect();
     assert_eq!(meshes.len(), text.matches("<mesh ").count());
-    assert!(meshes.len() >= 20);
+    // Drake's 15 visual meshes of links 0-7 (its collision meshes are not shipped).
+    assert_eq!(meshes.len(), 15);
+    assert!(model.links.iter().all(|l| l.collisions.is_empty()));
     for m in meshes {
         assert!(m.is_file(), "{}", m.display());
     }
@@ -519,8 +516,7 @@ fn primitive_bounds(link: &handme::assets::Link) -> (Vector3<f64>, Vector3<f64>)
 
 #[test]
 fn primitives_are_sized_to_the_real_link_meshes() {
-    let Some(shared) = shared() else { return };
-    let dir = shared.join("assets/iiwa14/meshes/visual");
+    let dir = iiwa_dir().join("meshes/visual");
     let arm = ours("iiwa14/iiwa14.urdf");
     for i in 0..=7 {
         let mut lo = Vector3::repeat(f64::INFINITY);

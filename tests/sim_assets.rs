@@ -367,11 +367,8 @@ fn a_crowded_layout_starts_over_instead_of_failing() {
 /// room for its fifth object.
 #[test]
 fn scan_footprints_are_the_scans_own() {
-    let Some(shared) = common::shared() else {
-        return;
-    };
     let mut lib = lib();
-    lib.use_scans(&shared.join("assets")).unwrap();
+    lib.use_scans(&crate::common::ycb_assets()).unwrap();
     let mut cfg = handme::bench::BenchConfig::defaults(std::env::temp_dir()).unwrap();
     cfg.scenes = vec![common::root().join("scenes/workshop_bench.toml")];
     let suite = handme::bench::load_suite(&cfg, &lib).unwrap();
@@ -427,14 +424,11 @@ fn same_scene_and_seed_give_bitwise_identical_worlds() {
 
 #[test]
 fn ycb_scan_settles_on_the_table() {
-    let Some(shared) = common::shared() else {
-        return;
-    };
-    let entries = assets::discover_ycb(&assets::ycb_root(&shared.join("assets"))).unwrap();
-    let Some(entry) = entries.iter().find(|e| e.id == "005_tomato_soup_can") else {
-        eprintln!("skipping: no 005_tomato_soup_can under ../shared/assets/ycb");
-        return;
-    };
+    let entries = assets::discover_ycb(&assets::ycb_root(&crate::common::ycb_assets())).unwrap();
+    let entry = entries
+        .iter()
+        .find(|e| e.id == "005_tomato_soup_can")
+        .expect("the bundled 005_tomato_soup_can scan");
     let scan = assets::load_ycb(entry).unwrap();
     let spec = ObjectSpec::from_ycb(&scan, 0.8, 0.0).unwrap();
     assert!((spec.mass_kg - scan.mass_kg.unwrap()).abs() < 1e-9);
@@ -525,15 +519,12 @@ fn reference_scene_profile() {
     }
 }
 
-/// `--assets`: every class whose `ycb` id has a scan becomes the scan (textured visual,
+/// With scans (the bundled ones by default): every class whose `ycb` id has a scan becomes the scan (textured visual,
 /// V-HACD collision, the URDF's mass), whatever the instance seed; the others stay proxies;
 /// a broken scan is an error naming the class and folder, not a quiet fallback.
 #[test]
 fn scans_replace_the_proxies_that_have_one() {
-    let Some(shared) = common::shared() else {
-        return;
-    };
-    let assets_dir = shared.join("assets");
+    let assets_dir = crate::common::ycb_assets();
     let mut lib = lib();
     let proxy_mug = lib.get("mug").unwrap().instance(3).unwrap();
     let used = lib.use_scans(&assets_dir).unwrap();
@@ -588,5 +579,23 @@ fn scans_replace_the_proxies_that_have_one() {
         err.contains("mug") && err.contains("025_mug") && err.contains("textured_vhacd.stl"),
         "{err}"
     );
+    // A later assets folder's scan replaces the bundled one of the same id, and the library
+    // names which scan each class uses.
+    std::fs::copy(
+        obj_dir.join("textured_vhacd.stl"),
+        broken.join("textured_vhacd.stl"),
+    )
+    .unwrap();
+    let mut both = self::lib();
+    let used = both
+        .use_scans_from(&[assets_dir.clone(), tmp.clone()], None)
+        .unwrap();
+    assert_eq!(used, lib.scan_classes());
+    let uses = both.scan_uses();
+    assert_eq!(uses.len(), used.len());
+    let mug_use = uses.iter().find(|u| u.class == "mug").unwrap();
+    assert_eq!((mug_use.ycb.as_str(), &mug_use.dir), ("025_mug", &broken));
+    let can = uses.iter().find(|u| u.class == "tomato_soup_can").unwrap();
+    assert_eq!(can.dir, src.with_file_name("005_tomato_soup_can"));
     std::fs::remove_dir_all(&tmp).ok();
 }

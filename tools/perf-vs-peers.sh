@@ -19,20 +19,19 @@ for i in $(seq "$rounds"); do
   # see src/main.rs), so the allocator is not what the ratio measures.
   echo "{\"round\": $i, \"who\": \"pybullet-egl-kept-malloc\", \"result\": $(MALLOC_MMAP_THRESHOLD_=67108864 MALLOC_TRIM_THRESHOLD_=268435456 python "$peers/pybullet_scene.py" --frames 5 --egl | grep "^{\"peer")}"
   echo "{\"round\": $i, \"who\": \"mujoco\", \"result\": $(MUJOCO_GL=egl python "$peers/mujoco_scene.py")}"
-  echo "{\"round\": $i, \"who\": \"handme\", \"result\": $("$bin" perf --json --episodes 0)}"
+  # handme's procedural objects (--proxies); the bundled YCB scans are the default, below.
+  echo "{\"round\": $i, \"who\": \"handme\", \"result\": $("$bin" perf --json --episodes 0 --proxies)}"
   # Like for like: PyBullet renders without MSAA, and the peers draw the real YCB meshes.
-  echo "{\"round\": $i, \"who\": \"handme-msaa1\", \"result\": $("$bin" perf --json --episodes 0 --msaa 1)}"
+  echo "{\"round\": $i, \"who\": \"handme-msaa1\", \"result\": $("$bin" perf --json --episodes 0 --msaa 1 --proxies)}"
   # An earlier build side by side (e.g. the commit before a speed change), when given.
   if [ -n "${HANDME_BASE_BIN:-}" ]; then
     echo "{\"round\": $i, \"who\": \"base\", \"result\": $("$HANDME_BASE_BIN" perf --json --episodes 0)}"
     echo "{\"round\": $i, \"who\": \"base-msaa1\", \"result\": $("$HANDME_BASE_BIN" perf --json --episodes 0 --msaa 1)}"
   fi
-  if [ -d "$peers/../assets/ycb" ]; then
-    scans=(perf --json --episodes 0 --assets "$peers/../assets")
-    echo "{\"round\": $i, \"who\": \"handme-scans\", \"result\": $("$bin" "${scans[@]}" 2>/dev/null)}"
-    echo "{\"round\": $i, \"who\": \"handme-scans-msaa1\", \"result\": $("$bin" "${scans[@]}" --msaa 1 2>/dev/null)}"
-    # The scans as loaded (no level of detail), as every build before eb7e24b drew them.
-    echo "{\"round\": $i, \"who\": \"handme-scans-exact\", \"result\": $("$bin" "${scans[@]}" --lod-error-mm 0 2>/dev/null)}"
-    echo "{\"round\": $i, \"who\": \"handme-scans-exact-msaa1\", \"result\": $("$bin" "${scans[@]}" --lod-error-mm 0 --msaa 1 2>/dev/null)}"
-  fi
+  scans=(perf --json --episodes 0)
+  echo "{\"round\": $i, \"who\": \"handme-scans\", \"result\": $("$bin" "${scans[@]}" 2>/dev/null)}"
+  echo "{\"round\": $i, \"who\": \"handme-scans-msaa1\", \"result\": $("$bin" "${scans[@]}" --msaa 1 2>/dev/null)}"
+  # The scans as loaded (no level of detail), as every build before eb7e24b drew them.
+  echo "{\"round\": $i, \"who\": \"handme-scans-exact\", \"result\": $("$bin" "${scans[@]}" --lod-error-mm 0 2>/dev/null)}"
+  echo "{\"round\": $i, \"who\": \"handme-scans-exact-msaa1\", \"result\": $("$bin" "${scans[@]}" --lod-error-mm 0 --msaa 1 2>/dev/null)}"
 done

@@ -21,7 +21,7 @@ pub use mesh_file::{MeshError, SUPPORTED_MESH_EXTENSIONS, load_mesh_file};
 pub use obj::load_obj;
 pub use objects::{
     ClassReport, ConvexPiece, FileIssue, KNOWN_SHAPES, MassProps, MassSpec, ObjectClass,
-    ObjectError, ObjectInstance, ObjectLibrary, Part, PartMaterial, PartPose, Pattern,
+    ObjectError, ObjectInstance, ObjectLibrary, Part, PartMaterial, PartPose, Pattern, ScanUse,
     Shape as PartShape, TRIANGLE_BUDGET, Variation, compound_mass_properties,
 };
 pub use package::{PACKAGE_PATH_ENV, PackagePath};
@@ -30,4 +30,4 @@ pub use urdf::{
     Geometry, Inertial, Joint, JointKind, JointLimit, Link, Mimic, RobotModel, Shape, UrdfError,
     load_robot, parse_robot,
 };
-pub use ycb::{YcbEntry, YcbError, YcbObject, discover_ycb, load_ycb, ycb_root};
+pub use ycb::{YcbEntry, YcbError, YcbObject, discover_ycb, discover_ycb_in, load_ycb, ycb_root};

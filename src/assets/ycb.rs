@@ -1,7 +1,8 @@
 //! YCB object folders: finding the scanned objects under a root and loading their meshes.
 //!
-//! Real assets are given with `--assets DIR` or `HANDME_ASSETS=DIR`, a folder holding
-//! `iiwa14/` and `ycb/` (like `../shared/assets`); [`ycb_root`] gives the `ycb/` folder.
+//! handme ships 23 scans in `objects/ycb/` of its data folder (an assets folder of its own:
+//! [`crate::data::bundled_assets_dir`]); more are given with `--assets DIR` or
+//! `HANDME_ASSETS=DIR`, a folder holding `ycb/`. [`ycb_root`] gives the `ycb/` folder.
 //! Under that root every folder named `<digits>_<name>` (e.g. `025_mug`) is one object, in
 //! either layout:
 //!
@@ -122,6 +123,19 @@ fn ycb_name(folder: &str) -> Option<&str> {
     let (digits, name) = folder.split_once('_')?;
     (!digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) && !name.is_empty())
         .then_some(name)
+}
+
+/// The YCB objects of several assets folders (each a folder with `ycb/`, see [`ycb_root`]),
+/// sorted by id: an object of a later folder replaces one of the same id from an earlier
+/// folder (the bundled scans first, then the user's `--assets`). No folders: no objects.
+pub fn discover_ycb_in(assets_dirs: &[PathBuf]) -> Result<Vec<YcbEntry>, YcbError> {
+    let mut by_id = std::collections::BTreeMap::new();
+    for dir in assets_dirs {
+        for entry in discover_ycb(&ycb_root(dir))? {
+            by_id.insert(entry.id.clone(), entry);
+        }
+    }
+    Ok(by_id.into_values().collect())
 }
 
 /// Finds the YCB objects under `root` (see the module documentation), sorted by id. A root

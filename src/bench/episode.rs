@@ -464,10 +464,11 @@ pub fn run_episode(
     let mut candidates = Vec::new();
     let mut truth_names = Vec::new();
     for o in meshes.objects() {
-        let affords = ctx
-            .library
-            .get(&o.class_id)
-            .is_ok_and(|c| c.verbs.iter().any(|v| v == verb));
+        let class = ctx.library.get(&o.class_id).ok();
+        let affords = class.is_some_and(|c| c.verbs.iter().any(|v| v == verb));
+        let scan = class
+            .filter(|c| c.scan.is_some())
+            .and_then(|c| c.ycb.clone());
         if affords {
             truth_names.push(o.name.clone());
         }
@@ -475,6 +476,7 @@ pub fn run_episode(
         let mut rec = CandidateRecord {
             name: o.name.clone(),
             class_id: o.class_id.clone(),
+            scan,
             affords,
             visible: false,
             score: None,

@@ -7,6 +7,9 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum BenchError {
+    /// handme's data folder (models, objects, scenes, robots) was not found.
+    #[error(transparent)]
+    DataFolder(#[from] crate::data::DataError),
     /// A bad option value.
     #[error("{field} {value:?}: expected {expected}")]
     InvalidArgument {

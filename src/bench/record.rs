@@ -13,6 +13,9 @@ pub struct CandidateRecord {
     pub name: String,
     /// Its class id.
     pub class_id: String,
+    /// The YCB id of the real scan it is (`025_mug`), `None` for a procedural proxy.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scan: Option<String>,
     /// Whether its class affords the command's verb (the ground truth).
     pub affords: bool,
     /// Whether it was visible, i.e. a candidate the retriever scored.

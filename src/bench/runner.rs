@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::assets::{ObjectLibrary, RobotModel};
+use crate::assets::{ObjectLibrary, RobotModel, ScanUse};
 use crate::model::{bundled_model_dir, fnv1a};
 use crate::render::{AdapterChoice, CropConfig, CropMode, RenderConfig, Renderer};
 use crate::scene::{Scene, load_scene};
@@ -112,9 +112,10 @@ pub struct BenchConfig {
     pub lod_error_m: f32,
 }
 
-/// The default suite: every scene in the crate's `scenes/` folder, by name.
+/// The default suite: every scene in the data folder's `scenes/` ([`crate::data::data_dir`]),
+/// by name.
 pub fn default_suite() -> Result<Vec<PathBuf>, BenchError> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let dir = crate::data::data_path("scenes")?;
     let rd = std::fs::read_dir(&dir).map_err(|e| BenchError::io(&dir, e))?;
     let mut out: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -133,7 +134,7 @@ impl BenchConfig {
             episodes_per_scene: None,
             seed: 0,
             retriever: RetrieverSpec::Embedding {
-                model_dir: bundled_model_dir(),
+                model_dir: bundled_model_dir()?,
             },
             policy_timeout_s: 10.0,
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -198,10 +199,10 @@ pub struct Manifest {
     pub total_episodes: usize,
     /// The shard this folder holds (`None`: all episodes).
     pub shard: Option<Shard>,
-    /// The classes whose real scan replaced the proxy (`--assets`), sorted; empty: proxies
-    /// only.
+    /// The classes whose real scan replaced the proxy, with the scan's YCB id and folder,
+    /// sorted by class; empty: proxies only (`--proxies`).
     #[serde(default)]
-    pub scans: Vec<String>,
+    pub scans: Vec<ScanUse>,
     /// Level of detail of the drawn meshes in metres (0, what runs before it was recorded
     /// drew: every mesh as loaded).
     #[serde(default)]
@@ -309,7 +310,7 @@ pub fn load_suite(cfg: &BenchConfig, lib: &ObjectLibrary) -> Result<Suite, Bench
         policy_timeout_s: cfg.policy_timeout_s,
         total_episodes: episodes.len(),
         shard: cfg.shard,
-        scans: lib.scan_classes(),
+        scans: lib.scan_uses(),
         lod_error_m: cfg.lod_error_m,
     };
     Ok(Suite {

@@ -18,8 +18,8 @@ use super::{CliError, Outcome};
 pub struct BenchArgs {
     /// Scene files (none: the default suite).
     pub scenes: Vec<PathBuf>,
-    /// Real assets: scans replace the proxies that have one.
-    pub assets: Option<PathBuf>,
+    /// Assets folders whose scans replace the proxies that have one; empty: proxies only.
+    pub scan_dirs: Vec<PathBuf>,
     /// Episodes per scene.
     pub episodes: Option<usize>,
     /// Run seed.
@@ -56,7 +56,8 @@ fn bench_error(e: BenchError) -> CliError {
         BenchError::InvalidArgument { .. }
         | BenchError::Scene { .. }
         | BenchError::Malformed { .. }
-        | BenchError::Policy { .. } => CliError::user(e),
+        | BenchError::Policy { .. }
+        | BenchError::DataFolder(_) => CliError::user(e),
         _ => CliError::internal(e),
     }
 }
@@ -99,7 +100,7 @@ fn pct(x: f64) -> String {
 
 /// Runs `bench`.
 pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
-    let mut cfg = BenchConfig::defaults(args.out.clone()).map_err(CliError::internal)?;
+    let mut cfg = BenchConfig::defaults(args.out.clone()).map_err(bench_error)?;
     cfg.lod_error_m = args.lod_error_m;
     if !args.scenes.is_empty() {
         cfg.scenes = args.scenes.clone();
@@ -119,10 +120,7 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
     }
     cfg.episodes_per_scene = args.episodes;
     cfg.seed = args.seed;
-    let model_dir = args
-        .model
-        .clone()
-        .unwrap_or_else(handme::model::bundled_model_dir);
+    let model_dir = super::model_dir_or_bundled(args.model.clone())?;
     cfg.retriever = RetrieverSpec::parse(&args.retriever, &model_dir).map_err(bench_error)?;
     if let Some(j) = args.jobs {
         cfg.jobs = j;
@@ -146,7 +144,7 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
         Some(s) if !s.trim().is_empty() => AdapterChoice::NameContains(s.clone()),
         _ => AdapterChoice::FromEnv,
     };
-    let lib = super::library_with_scans(args.assets.as_deref(), None)?;
+    let lib = super::library_with_scans(&args.scan_dirs, None)?;
 
     let tty = std::io::stderr().is_terminal();
     let tally = Mutex::new((0usize, 0usize, 0usize));

@@ -15,7 +15,8 @@ fn classify(e: GraspError) -> CliError {
     match e {
         GraspError::Scene(_)
         | GraspError::UnknownObject { .. }
-        | GraspError::InvalidArgument { .. } => CliError::user(e),
+        | GraspError::InvalidArgument { .. }
+        | GraspError::DataFolder(_) => CliError::user(e),
         _ => CliError::internal(e),
     }
 }
@@ -25,10 +26,10 @@ pub fn run_grasp(
     scene_path: &Path,
     object: &str,
     seed: u64,
-    assets: Option<&Path>,
+    scan_dirs: &[PathBuf],
 ) -> Result<Outcome, CliError> {
     let scene = scene::load_scene(scene_path).map_err(CliError::user)?;
-    let lib = super::library_with_scans(assets, Some(&scene))?;
+    let lib = super::library_with_scans(scan_dirs, Some(&scene))?;
     let o = grasp::grasp_in_scene(&scene, &lib, object, seed, &GraspConfig::default())
         .map_err(classify)?;
     let failure = o.failure.map(|f| f.as_str());
@@ -59,23 +60,15 @@ pub fn run_grasp(
 pub fn run_bench(
     trials: usize,
     seed: u64,
-    assets: Option<PathBuf>,
+    scan_dirs: &[PathBuf],
     classes: &[String],
 ) -> Result<Outcome, CliError> {
     let lib = library()?;
-    if let Some(a) = &assets
-        && !a.is_dir()
-    {
-        return Err(CliError::user(anyhow::anyhow!(
-            "--assets {}: not a folder (expected one with ycb/ inside)",
-            a.display()
-        )));
-    }
     let r = grasp::grasp_bench(
         &lib,
         trials,
         seed,
-        assets.as_deref(),
+        scan_dirs,
         classes,
         &GraspConfig::default(),
     )

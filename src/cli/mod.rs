@@ -22,7 +22,9 @@ pub use output::{CliError, Outcome};
 pub fn library() -> Result<handme::assets::ObjectLibrary, CliError> {
     use handme::assets::ObjectLibrary;
     ObjectLibrary::bundled().map_err(|e| {
-        if std::env::var_os(ObjectLibrary::ENV_DIR).is_some() {
+        if std::env::var_os(ObjectLibrary::ENV_DIR).is_some()
+            || matches!(e, handme::assets::ObjectError::DataFolder(_))
+        {
             CliError::user(e)
         } else {
             CliError::internal(e)
@@ -30,33 +32,80 @@ pub fn library() -> Result<handme::assets::ObjectLibrary, CliError> {
     })
 }
 
-/// The bundled library with, when `assets` is given (`--assets` or `HANDME_ASSETS`), the real
-/// scan of every class that has one standing in for its proxy: of every class, or of those a
-/// `scene` names (placed or in its sample pool) when one is given. Says on stderr which classes
-/// use scans.
+/// `model`, else the bundled model's folder (`$HANDME_MODEL` or the data folder's
+/// `models/default`); a data folder that cannot be found is the user's setup to fix.
+pub fn model_dir_or_bundled(model: Option<PathBuf>) -> Result<PathBuf, CliError> {
+    match model {
+        Some(d) => Ok(d),
+        None => handme::model::bundled_model_dir().map_err(CliError::user),
+    }
+}
+
+/// Where the real scans come from: the bundled `objects/ycb` unless `--proxies`, then the
+/// `--assets` folder (whose scans replace bundled ones of the same YCB id).
+#[derive(Clone, Debug)]
+pub struct ScanChoice {
+    /// `--proxies`: no scans at all.
+    pub proxies: bool,
+    /// `--assets DIR` (or `HANDME_ASSETS`).
+    pub assets: Option<PathBuf>,
+}
+
+impl ScanChoice {
+    /// The assets folders to take scans from, in order (later ones override); empty with
+    /// `--proxies`.
+    pub fn dirs(&self) -> Result<Vec<PathBuf>, CliError> {
+        if self.proxies {
+            return Ok(Vec::new());
+        }
+        let mut dirs = vec![handme::data::bundled_assets_dir().map_err(CliError::user)?];
+        if let Some(a) = &self.assets {
+            if !handme::assets::ycb_root(a).is_dir() {
+                return Err(CliError::user(anyhow::anyhow!(
+                    "--assets {}: expected a folder with ycb/ inside (like objects/ of handme's \
+                     data folder)",
+                    a.display()
+                )));
+            }
+            dirs.push(a.clone());
+        }
+        Ok(dirs)
+    }
+}
+
+/// The bundled library with the real scan of every class that has one in `scan_dirs` (see
+/// [`ScanChoice::dirs`]) standing in for its proxy: of every class, or of those a `scene`
+/// names (placed or in its sample pool) when one is given. Says on stderr which classes use
+/// scans.
 pub fn library_with_scans(
-    assets: Option<&std::path::Path>,
+    scan_dirs: &[PathBuf],
     scene: Option<&handme::scene::Scene>,
 ) -> Result<handme::assets::ObjectLibrary, CliError> {
     let mut lib = library()?;
-    if let Some(dir) = assets {
-        let only: Option<Vec<String>> =
-            scene.map(|s| s.class_ids().into_iter().map(String::from).collect());
-        let used = lib
-            .use_scans_of(dir, only.as_deref())
-            .map_err(CliError::user)?;
-        eprintln!(
-            "real scans from {}: {} of {} classes ({})",
-            dir.display(),
-            used.len(),
-            only.as_ref().map_or(lib.classes().len(), Vec::len),
-            if used.is_empty() {
-                "none: no class's ycb id has a scan there".to_string()
-            } else {
-                used.join(", ")
-            }
-        );
+    if scan_dirs.is_empty() {
+        eprintln!("proxies only (--proxies): no real scans");
+        return Ok(lib);
     }
+    let only: Option<Vec<String>> =
+        scene.map(|s| s.class_ids().into_iter().map(String::from).collect());
+    let used = lib
+        .use_scans_from(scan_dirs, only.as_deref())
+        .map_err(CliError::user)?;
+    eprintln!(
+        "real scans from {}: {} of {} classes ({})",
+        scan_dirs
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" + "),
+        used.len(),
+        only.as_ref().map_or(lib.classes().len(), Vec::len),
+        if used.is_empty() {
+            "none: no class's ycb id has a scan there".to_string()
+        } else {
+            used.join(", ")
+        }
+    );
     Ok(lib)
 }
 
@@ -67,9 +116,14 @@ struct Cli {
     /// Print exactly one JSON object on stdout (logs go to stderr).
     #[arg(long, global = true)]
     json: bool,
-    /// Folder with real assets (`iiwa14/`, `ycb/`), like `../shared/assets`.
+    /// More real scans: a folder with `ycb/<id>_<name>/` inside, added to the bundled
+    /// `objects/ycb` (a scan of the same id replaces the bundled one).
     #[arg(long, global = true, env = "HANDME_ASSETS", value_name = "DIR")]
     assets: Option<PathBuf>,
+    /// Procedural proxies only: no real scan replaces any class (by default every class with
+    /// a bundled YCB scan is the scan).
+    #[arg(long, global = true, conflicts_with = "assets")]
+    proxies: bool,
     /// Level of detail of drawn meshes: the most a simplified mesh may deviate from its
     /// surface, in millimetres (0: every mesh as loaded); shadow casters get four times this.
     /// For render, gallery, perf and bench (train and eval crops draw meshes as loaded).
@@ -169,7 +223,8 @@ enum Command {
         #[arg(long, value_name = "SUBSTR")]
         adapter: Option<String>,
     },
-    /// Draw every object class (real scans with --assets) into one labelled contact sheet.
+    /// Draw every object class (the real scan where there is one) into one labelled contact
+    /// sheet.
     Gallery {
         /// Output PNG file.
         #[arg(long, value_name = "FILE.png")]
@@ -201,7 +256,7 @@ enum Command {
         /// Model directory (default: the bundled models/default).
         #[arg(long, value_name = "DIR")]
         model: Option<PathBuf>,
-        /// unseen, unseen-nouns or ycb (real scans; needs --assets).
+        /// unseen, unseen-nouns or ycb (crops of the real scans).
         #[arg(long)]
         split: handme::model::EvalSplit,
         /// Independent runs averaged.
@@ -316,8 +371,12 @@ fn lod_error_m(mm: f64) -> Result<f32, CliError> {
 
 fn run(cli: Cli) -> Result<Outcome, CliError> {
     let lod_error_m = lod_error_m(cli.lod_error_mm)?;
+    let scans = ScanChoice {
+        proxies: cli.proxies,
+        assets: cli.assets.clone(),
+    };
     match cli.command {
-        Command::Objects { check } => objects::run(check, cli.assets.as_deref()),
+        Command::Objects { check } => objects::run(check, &scans.dirs()?),
         Command::Validate { paths } => validate::run(&paths),
         Command::Perf {
             scene,
@@ -334,19 +393,19 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             episodes,
             msaa_samples: msaa,
             lod_error_m,
-            assets: cli.assets.clone(),
+            scan_dirs: scans.dirs()?,
         }),
         Command::Robot { urdf, scene } => robot::run(urdf, scene),
         Command::Grasp {
             scene,
             object,
             seed,
-        } => grasp::run_grasp(&scene, &object, seed, cli.assets.as_deref()),
+        } => grasp::run_grasp(&scene, &object, seed, &scans.dirs()?),
         Command::GraspBench {
             trials,
             seed,
             classes,
-        } => grasp::run_bench(trials, seed, cli.assets.clone(), &classes),
+        } => grasp::run_bench(trials, seed, &scans.dirs()?, &classes),
         Command::Render {
             scene,
             out,
@@ -364,7 +423,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             crop_mode,
             adapter,
             lod_error_m,
-            assets: cli.assets.clone(),
+            scan_dirs: scans.dirs()?,
         }),
         Command::Gallery {
             out,
@@ -373,7 +432,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             adapter,
         } => render::gallery(
             &out,
-            cli.assets.as_deref(),
+            &scans.dirs()?,
             tile_px,
             columns,
             &adapter,
@@ -398,7 +457,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
                 ycb_classes,
                 cache,
             },
-            cli.assets.as_deref(),
+            &scans.dirs()?,
         ),
         Command::Bench {
             scenes,
@@ -431,7 +490,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             keep_frames,
             adapter,
             lod_error_m,
-            assets: cli.assets.clone(),
+            scan_dirs: scans.dirs()?,
         }),
         Command::Merge { dirs, out } => bench::merge(&dirs, &out),
         Command::Retrieve {

@@ -7,11 +7,11 @@ use std::time::Instant;
 use anyhow::anyhow;
 use serde_json::{Value, json};
 
-use handme::assets::{discover_ycb, ycb_root};
+use handme::assets::{discover_ycb_in, ycb_root};
 use handme::model::{
     ClassRecord, CropSource, EmbeddingModel, EvalConfig, EvalSplit, ModelError, Progress,
-    RenderedCrops, Split, TrainConfig, YcbScanCrops, bundled_model_dir, class_records,
-    default_crop_cache_dir, evaluate, load_train_config, train, write_contact_sheet,
+    RenderedCrops, Split, TrainConfig, YcbScanCrops, class_records, default_crop_cache_dir,
+    evaluate, load_train_config, train, write_contact_sheet,
 };
 
 use super::{CliError, Outcome, library};
@@ -135,7 +135,7 @@ pub fn train_cmd(
 fn split_source(
     dir: &Path,
     split: EvalSplit,
-    assets: Option<&Path>,
+    scan_dirs: &[PathBuf],
     ycb_classes: YcbClasses,
     cache: PathBuf,
     size_px: u32,
@@ -152,14 +152,17 @@ fn split_source(
             Ok((test, Box::new(crops)))
         }
         EvalSplit::Ycb => {
-            let assets = assets.ok_or_else(|| {
-                CliError::user(anyhow!(
-                    "--split ycb needs real assets: give --assets DIR (a folder with ycb/, like \
-                     ../shared/assets) or set HANDME_ASSETS"
-                ))
-            })?;
-            let root = ycb_root(assets);
-            let entries = discover_ycb(&root).map_err(CliError::user)?;
+            if scan_dirs.is_empty() {
+                return Err(CliError::user(anyhow!(
+                    "--split ycb evaluates on crops of the real scans: drop --proxies"
+                )));
+            }
+            let root = scan_dirs
+                .iter()
+                .map(|d| ycb_root(d).display().to_string())
+                .collect::<Vec<_>>()
+                .join(" + ");
+            let entries = discover_ycb_in(scan_dirs).map_err(CliError::user)?;
             let crops =
                 YcbScanCrops::new(&lib, &entries, config.crops.clone(), size_px, Some(cache))
                     .map_err(crop_error)?;
@@ -173,7 +176,7 @@ fn split_source(
                 return Err(CliError::user(anyhow!(
                     "{}: {} YCB scans with a proxy class{} (need 5 for 5-candidate tasks); \
                      try --ycb-classes all",
-                    root.display(),
+                    root,
                     classes.len(),
                     if ycb_classes == YcbClasses::HeldOut {
                         " held out of training"
@@ -207,12 +210,13 @@ pub struct EvalArgs {
 }
 
 /// Runs `eval`.
-pub fn eval_cmd(args: EvalArgs, assets: Option<&Path>) -> Result<Outcome, CliError> {
-    let dir = args.model.clone().unwrap_or_else(bundled_model_dir);
+pub fn eval_cmd(args: EvalArgs, scan_dirs: &[PathBuf]) -> Result<Outcome, CliError> {
+    let dir = super::model_dir_or_bundled(args.model.clone())?;
     let model = EmbeddingModel::load(&dir).map_err(model_error)?;
     let size = model.config().image.image_size as u32;
     let cache = args.cache.clone().unwrap_or_else(default_crop_cache_dir);
-    let (classes, crops) = split_source(&dir, args.split, assets, args.ycb_classes, cache, size)?;
+    let (classes, crops) =
+        split_source(&dir, args.split, scan_dirs, args.ycb_classes, cache, size)?;
     let config = EvalConfig::new()
         .with_runs(args.runs)
         .with_seed(args.seed)
@@ -284,7 +288,7 @@ pub fn retrieve_cmd(
             "no crop images given: expected one or more PNG files after the command"
         )));
     }
-    let dir = model.unwrap_or_else(bundled_model_dir);
+    let dir = super::model_dir_or_bundled(model)?;
     let model = EmbeddingModel::load(&dir).map_err(model_error)?;
     let crops = images
         .iter()

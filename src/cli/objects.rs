@@ -1,7 +1,7 @@
 //! `handme objects [--check]`: the object classes, with nouns, verbs, source and size.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::PathBuf;
 
 use serde_json::{Value, json};
 
@@ -29,19 +29,17 @@ fn scan_shape(entry: &assets::YcbEntry) -> Result<Shape, CliError> {
     })
 }
 
-/// Runs `objects`. With `check`, every class is built and checked; with `assets`, classes
-/// whose YCB scan is present are listed with source `ycb` and the scan's triangles, size and
-/// mass (the proxy's are under `proxy` in the JSON), and scans without a class too.
-pub fn run(check: bool, assets_dir: Option<&Path>) -> Result<Outcome, CliError> {
+/// Runs `objects`. With `check`, every class is built and checked; classes whose YCB scan is
+/// in `scan_dirs` (the bundled scans unless `--proxies`, see [`super::ScanChoice`]) are listed
+/// with source `ycb` and the scan's triangles, size and mass (the proxy's are under `proxy`
+/// in the JSON), and scans without a class too.
+pub fn run(check: bool, scan_dirs: &[PathBuf]) -> Result<Outcome, CliError> {
     let lib = super::library()?;
-    let scans: BTreeMap<String, assets::YcbEntry> = match assets_dir {
-        Some(dir) => assets::discover_ycb(&assets::ycb_root(dir))
-            .map_err(CliError::user)?
-            .into_iter()
-            .map(|e| (e.id.clone(), e))
-            .collect(),
-        None => BTreeMap::new(),
-    };
+    let scans: BTreeMap<String, assets::YcbEntry> = assets::discover_ycb_in(scan_dirs)
+        .map_err(CliError::user)?
+        .into_iter()
+        .map(|e| (e.id.clone(), e))
+        .collect();
     let reports: BTreeMap<String, assets::ClassReport> =
         lib.check().into_iter().map(|r| (r.id.clone(), r)).collect();
 

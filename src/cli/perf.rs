@@ -1,6 +1,6 @@
 //! `handme perf`: the speed of each stage on the reference scene.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use serde_json::json;
 
@@ -12,8 +12,8 @@ use handme::sim;
 use super::{CliError, Outcome};
 
 /// The bundled reference scene.
-pub fn reference_scene() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/reference.toml")
+pub fn reference_scene() -> Result<PathBuf, CliError> {
+    handme::data::data_path("scenes/reference.toml").map_err(CliError::user)
 }
 
 /// The options of `handme perf`.
@@ -33,8 +33,9 @@ pub struct PerfArgs {
     pub msaa_samples: u32,
     /// Level of detail of the drawn meshes, metres.
     pub lod_error_m: f32,
-    /// Real assets: scans replace the proxies that have one (like the peers' YCB meshes).
-    pub assets: Option<PathBuf>,
+    /// Assets folders whose scans replace the proxies that have one (like the peers' YCB
+    /// meshes); empty: proxies only.
+    pub scan_dirs: Vec<PathBuf>,
 }
 
 /// Runs `perf`: builds and settles the scene (untimed), then times `steps` physics steps,
@@ -47,9 +48,12 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
             args.msaa_samples
         )));
     }
-    let path = args.scene.clone().unwrap_or_else(reference_scene);
+    let path = match &args.scene {
+        Some(s) => s.clone(),
+        None => reference_scene()?,
+    };
     let scene = scene::load_scene(&path).map_err(CliError::user)?;
-    let lib = super::library_with_scans(args.assets.as_deref(), None)?;
+    let lib = super::library_with_scans(&args.scan_dirs, None)?;
     let mut rounds = Vec::new();
     for _ in 0..repeats.max(1) {
         let sps =

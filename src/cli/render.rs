@@ -28,8 +28,8 @@ pub enum CropModeArg {
 pub struct RenderArgs {
     /// Scene file.
     pub scene: PathBuf,
-    /// Real assets: scans replace the proxies that have one.
-    pub assets: Option<PathBuf>,
+    /// Assets folders whose scans replace the proxies that have one; empty: proxies only.
+    pub scan_dirs: Vec<PathBuf>,
     /// Output folder.
     pub out: PathBuf,
     /// Episode seed (object instances and sampled layout).
@@ -121,7 +121,7 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
             args.crop_size
         )));
     }
-    let lib = super::library_with_scans(args.assets.as_deref(), Some(&scene))?;
+    let lib = super::library_with_scans(&args.scan_dirs, Some(&scene))?;
     let mut renderer = Renderer::new(
         RenderConfig {
             adapter: adapter_choice(&args.adapter),
@@ -278,10 +278,10 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
     ))
 }
 
-/// Runs `gallery`: every class (the real scan where `assets` has it) in one sheet.
+/// Runs `gallery`: every class (the real scan where `scan_dirs` have it) in one sheet.
 pub fn gallery(
     out: &Path,
-    assets: Option<&Path>,
+    scan_dirs: &[PathBuf],
     tile_px: u32,
     columns: u32,
     adapter: &Option<String>,
@@ -289,7 +289,7 @@ pub fn gallery(
 ) -> Result<Outcome, CliError> {
     let t0 = Instant::now();
     let lib = library()?;
-    let entries = render::gallery_entries(&lib, assets).map_err(render_error)?;
+    let entries = render::gallery_entries(&lib, scan_dirs).map_err(render_error)?;
     let mut renderer = Renderer::new(
         RenderConfig {
             adapter: adapter_choice(adapter),

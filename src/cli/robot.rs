@@ -1,7 +1,7 @@
 //! `handme robot [URDF]`: links, joints, limits and the flange/tool pose at home.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use nalgebra::Isometry3;
 use serde_json::{Value, json};
@@ -12,8 +12,8 @@ use handme::scene;
 use super::{CliError, Outcome};
 
 /// The bundled arm + gripper URDF.
-pub fn bundled_robot() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/iiwa14_gripper.urdf")
+pub fn bundled_robot() -> Result<PathBuf, CliError> {
+    handme::data::data_path("robots/iiwa14_gripper.urdf").map_err(CliError::user)
 }
 
 fn pose_json(p: &Isometry3<f64>) -> Value {
@@ -32,9 +32,12 @@ pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome,
             let urdf = urdf.unwrap_or_else(|| s.robot_urdf.clone());
             (urdf, Some(s.robot.home_joints_rad.clone()))
         }
-        None => (urdf.unwrap_or_else(bundled_robot), None),
+        None => match urdf {
+            Some(u) => (u, None),
+            None => (bundled_robot()?, None),
+        },
     };
-    let bundled = urdf == bundled_robot();
+    let bundled = bundled_robot().is_ok_and(|b| b == urdf);
     let model = assets::load_robot(&urdf, &PackagePath::from_env()).map_err(|e| {
         // The bundled robot failing to load is handme's fault, not the user's.
         if bundled {

@@ -140,7 +140,10 @@ fn library_context(rows: &mut Vec<Row>) -> SceneContext {
                 rows.extend(object_rows(&e, lib.dir()));
             }
         }
-        Err(e) => rows.extend(object_rows(&e, &assets::ObjectLibrary::bundled_dir())),
+        Err(e) => {
+            let dir = assets::ObjectLibrary::bundled_dir().unwrap_or_else(|_| "objects".into());
+            rows.extend(object_rows(&e, &dir));
+        }
     }
     ctx
 }

@@ -1,8 +1,8 @@
 //! Scripted grasps from scene files, and the grasp benchmark: every graspable class (and,
-//! with real assets, every YCB scan) in seeded scenes with distractors.
+//! given assets folders, every YCB scan in them) in seeded scenes with distractors.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use nalgebra::Isometry3;
@@ -10,7 +10,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::assets::{ObjectLibrary, RobotModel, discover_ycb, load_robot, load_ycb, ycb_root};
+use crate::assets::{ObjectLibrary, RobotModel, discover_ycb_in, load_robot, load_ycb};
 use crate::scene::{Sample, Scene, load_scene};
 use crate::sim::{ObjectSpec, PlacedObject, World, WorldConfig};
 
@@ -176,26 +176,24 @@ fn tally(result: &mut ClassResult, o: &GraspOutcome) {
 
 /// Grasps every graspable class of `lib` `trials_per_class` times in seeded scenes built on
 /// [`BENCH_SCENE`] (its table and robot; the target and two distractors placed in its
-/// sample region). With `assets`, every YCB scan under `assets/ycb` is grasped as well (in
-/// place of a proxy, beside two proxy distractors). `classes` restricts the run to those
+/// sample region). Every YCB scan of `assets` (assets folders with `ycb/`, later ones
+/// overriding: [`crate::assets::discover_ycb_in`]; the command line gives the bundled
+/// `objects/` first) is grasped as well (in place of a proxy, beside two proxy distractors). `classes` restricts the run to those
 /// class ids and `ycb:<id>` scans (all when empty); an id that names neither is an
 /// [`GraspError::InvalidArgument`].
 pub fn grasp_bench(
     lib: &ObjectLibrary,
     trials_per_class: usize,
     seed: u64,
-    assets: Option<&Path>,
+    assets: &[PathBuf],
     classes: &[String],
     cfg: &GraspConfig,
 ) -> Result<GraspBenchReport, GraspError> {
     let wall = Instant::now();
     // A misspelt class would otherwise just be left out of the report.
-    let ycb_ids: Vec<String> = match assets {
-        Some(dir) => discover_ycb(&ycb_root(dir))
-            .map(|es| es.into_iter().map(|e| format!("ycb:{}", e.id)).collect())
-            .unwrap_or_default(),
-        None => Vec::new(),
-    };
+    let ycb_ids: Vec<String> = discover_ycb_in(assets)
+        .map(|es| es.into_iter().map(|e| format!("ycb:{}", e.id)).collect())
+        .unwrap_or_default();
     for c in classes {
         let known = if c.starts_with("ycb:") {
             ycb_ids.contains(c)
@@ -215,7 +213,7 @@ pub fn grasp_bench(
             });
         }
     }
-    let scene_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(BENCH_SCENE);
+    let scene_path = crate::data::data_path(BENCH_SCENE)?;
     let base = load_scene(&scene_path)?;
     let model = scene_robot(&base)?;
     let world_from_base = base.robot.world_from_base();
@@ -271,13 +269,13 @@ pub fn grasp_bench(
         res.success_rate = res.successes as f64 / res.trials.max(1) as f64;
         per_class.push(res);
     }
-    if let Some(dir) = assets {
+    if !assets.is_empty() {
         ycb_trials(
             lib,
             &base,
             &model,
             world_from_base,
-            dir,
+            assets,
             trials_per_class,
             seed,
             classes,
@@ -329,7 +327,7 @@ fn ycb_trials(
     base: &Scene,
     model: &RobotModel,
     world_from_base: Isometry3<f64>,
-    dir: &Path,
+    assets: &[PathBuf],
     trials_per_class: usize,
     seed: u64,
     classes: &[String],
@@ -339,11 +337,15 @@ fn ycb_trials(
     outcomes: &mut Vec<GraspOutcome>,
     excluded: &mut Vec<(String, String)>,
 ) -> Result<(), GraspError> {
-    let entries = discover_ycb(&ycb_root(dir)).map_err(|e| GraspError::InvalidArgument {
+    let entries = discover_ycb_in(assets).map_err(|e| GraspError::InvalidArgument {
         function: "grasp_bench".into(),
         field: "assets".into(),
-        value: dir.display().to_string(),
-        expected: format!("a folder with ycb/ scans ({e})"),
+        value: assets
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        expected: format!("folders with ycb/ scans ({e})"),
     })?;
     for entry in entries {
         // The proxy class with this YCB id decides graspability and friction.

@@ -7,6 +7,9 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum GraspError {
+    /// handme's data folder (models, objects, scenes, robots) was not found.
+    #[error(transparent)]
+    DataFolder(#[from] crate::data::DataError),
     /// The robot file could not be used for grasping.
     #[error("robot `{robot}`: {problem}")]
     Robot {

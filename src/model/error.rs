@@ -8,6 +8,9 @@ use crate::lang::LangError;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ModelError {
+    /// handme's data folder (models, objects, scenes, robots) was not found.
+    #[error(transparent)]
+    DataFolder(#[from] crate::data::DataError),
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {

@@ -69,11 +69,12 @@ fn to_rows(t: Tensor<2>) -> Result<Vec<Vec<f32>>, ModelError> {
         .collect())
 }
 
-/// The bundled model's folder: `$HANDME_MODEL`, else the crate's `models/default`.
-pub fn bundled_model_dir() -> std::path::PathBuf {
+/// The bundled model's folder: `$HANDME_MODEL`, else `models/default` of the data folder
+/// ([`crate::data::data_dir`]).
+pub fn bundled_model_dir() -> Result<std::path::PathBuf, crate::data::DataError> {
     match std::env::var_os("HANDME_MODEL") {
-        Some(d) if !d.is_empty() => std::path::PathBuf::from(d),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("models/default"),
+        Some(d) if !d.is_empty() => Ok(std::path::PathBuf::from(d)),
+        _ => crate::data::data_path("models/default"),
     }
 }
 

@@ -2,7 +2,7 @@
 //! three-quarter view fitted to its bounds, its id written under it.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::PathBuf;
 
 use image::{Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -26,26 +26,25 @@ pub struct GalleryEntry {
     pub meshes: Vec<Mesh>,
 }
 
-/// Every class of `lib`, sorted by id: the real scan when `assets_dir` (a folder with
-/// `ycb/`) has the class's YCB id, else the nominal proxy.
+/// Every class of `lib`, sorted by id: the real scan when one of `assets_dirs` (folders with
+/// `ycb/`, later ones overriding, see [`assets::discover_ycb_in`]) has the class's YCB id,
+/// else the nominal proxy.
 pub fn gallery_entries(
     lib: &ObjectLibrary,
-    assets_dir: Option<&Path>,
+    assets_dirs: &[PathBuf],
 ) -> Result<Vec<GalleryEntry>, RenderError> {
-    let scans: BTreeMap<String, assets::YcbEntry> = match assets_dir {
-        Some(dir) => {
-            let root = assets::ycb_root(dir);
-            assets::discover_ycb(&root)
-                .map_err(|e| RenderError::Setup {
-                    file: root.display().to_string(),
-                    message: e.to_string(),
-                })?
-                .into_iter()
-                .map(|e| (e.id.clone(), e))
-                .collect()
-        }
-        None => BTreeMap::new(),
-    };
+    let scans: BTreeMap<String, assets::YcbEntry> = assets::discover_ycb_in(assets_dirs)
+        .map_err(|e| RenderError::Setup {
+            file: assets_dirs
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            message: e.to_string(),
+        })?
+        .into_iter()
+        .map(|e| (e.id.clone(), e))
+        .collect();
     let mut out = Vec::new();
     for class in lib.classes() {
         let scan = class.ycb.as_ref().and_then(|y| scans.get(y));

@@ -119,7 +119,8 @@ impl PerfScene {
     /// uploads it to a new renderer made with `config` (near and far from the camera).
     pub fn load(scene_path: &Path, config: RenderConfig) -> Result<Self, RenderError> {
         let lib = ObjectLibrary::bundled().map_err(|e| RenderError::Setup {
-            file: ObjectLibrary::bundled_dir().display().to_string(),
+            file: ObjectLibrary::bundled_dir()
+                .map_or_else(|_| "objects".into(), |d| d.display().to_string()),
             message: e.to_string(),
         })?;
         Self::load_with_library(scene_path, config, &lib)

@@ -316,11 +316,8 @@ fn ycb_layout_b_discovers_and_loads() {
 }
 
 #[test]
-fn ycb_shared_objects_load_with_expected_extents() {
-    let Some(shared) = common::shared() else {
-        return;
-    };
-    let root = ycb_root(&shared.join("assets"));
+fn ycb_bundled_objects_load_with_expected_extents() {
+    let root = ycb_root(&crate::common::ycb_assets());
     let entries = discover_ycb(&root).unwrap();
     assert_eq!(entries.len(), 23, "the project's 23 YCB objects");
     // Extents in the scan frame (x, y, z), mm, from the task brief; 1 mm tolerance.

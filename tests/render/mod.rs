@@ -680,15 +680,9 @@ fn textured_quad_shows_its_texture_upright() {
 
 #[test]
 fn ycb_scan_renders_with_its_texture() {
-    let Some(shared) = common::shared() else {
-        return;
-    };
     let Some(mut r) = renderer() else { return };
-    let dir = shared.join("assets/ycb/005_tomato_soup_can");
-    let Some(mesh) = load_ycb(&dir) else {
-        eprintln!("skipping: no textured scan in {}", dir.display());
-        return;
-    };
+    let dir = crate::common::ycb_assets().join("ycb/005_tomato_soup_can");
+    let mesh = load_ycb(&dir).unwrap_or_else(|| panic!("no textured scan in {}", dir.display()));
     assert!(!mesh.uvs.is_empty(), "the scan has texture coordinates");
     // Expected: the area-weighted mean texture colour at the triangles' UV centroids (image
     // row 0 at the top, OBJ v = 0 at the bottom).
@@ -919,15 +913,10 @@ fn dense_meshes_are_drawn_at_their_level_of_detail() {
 
 #[test]
 fn ycb_scans_look_the_same_at_their_level_of_detail() {
-    let Some(shared) = common::shared() else {
-        return;
-    };
     for name in ["005_tomato_soup_can", "048_hammer"] {
-        let dir = shared.join("assets/ycb").join(name);
-        let Some(mesh) = load_ycb(&dir) else {
-            eprintln!("skipping: no textured scan in {}", dir.display());
-            return;
-        };
+        let dir = crate::common::ycb_assets().join("ycb").join(name);
+        let mesh =
+            load_ycb(&dir).unwrap_or_else(|| panic!("no textured scan in {}", dir.display()));
         let (lo, hi) = mesh.aabb_m().unwrap();
         let centre = [0, 1, 2].map(|k| f64::from(lo[k] + hi[k]) * 0.5);
         // 0.4 m away in 128 px: 2.3 mm a pixel, closer than the benchmark's cameras.
@@ -1164,14 +1153,14 @@ fn bad_meshes_are_rejected() {
 /// Speed on a reference-like scene: `cargo test --test integration render_speed --
 /// --ignored --nocapture` (dev profile: dependencies are built at opt-level 3, and the raster
 /// work is in the system's Vulkan driver). A dozen YCB scans (16k triangles each) when
-/// `../shared` exists, else a dozen synthetic meshes of ~3.4k triangles; ~20 robot link
+/// bundled (`objects/ycb`), else a dozen synthetic meshes of ~3.4k triangles; ~20 robot link
 /// primitives, a table and a floor; 640x480 colour + ids + depth read back.
 #[test]
 #[ignore = "speed measurement; run explicitly"]
 fn render_speed() {
     let Some(mut r) = renderer() else { return };
-    let ycb_dirs: Vec<std::path::PathBuf> = common::shared()
-        .and_then(|s| std::fs::read_dir(s.join("assets/ycb")).ok())
+    let ycb_dirs: Vec<std::path::PathBuf> = std::fs::read_dir(common::ycb_assets().join("ycb"))
+        .ok()
         .map(|rd| {
             let mut v: Vec<_> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
             v.sort();

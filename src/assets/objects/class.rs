@@ -330,6 +330,8 @@ pub struct ObjectClass {
     /// The real scan that replaces the proxy (every instance is the scan), when the library
     /// was given real assets ([`super::ObjectLibrary::use_scans`]); `None` for the proxy.
     pub scan: Option<std::sync::Arc<super::ObjectInstance>>,
+    /// The folder of the scan in `scan` (`None` for the proxy).
+    pub scan_dir: Option<PathBuf>,
 }
 
 impl ObjectClass {
@@ -595,6 +597,7 @@ impl Validator<'_> {
             variation,
             source: self.file.to_path_buf(),
             scan: None,
+            scan_dir: None,
         })
     }
 

@@ -48,6 +48,9 @@ fn join_issues(issues: &[FileIssue]) -> String {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ObjectError {
+    /// handme's data folder (models, objects, scenes, robots) was not found.
+    #[error(transparent)]
+    DataFolder(#[from] crate::data::DataError),
     /// A folder could not be listed.
     #[error("{}: cannot read folder: {source}", dir.display())]
     ReadDir {

@@ -6,6 +6,18 @@ use std::path::{Path, PathBuf};
 use super::class::ObjectClass;
 use super::error::{FileIssue, ObjectError};
 
+/// A class whose instances are a real scan, and which scan.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScanUse {
+    /// The class id (`mug`).
+    pub class: String,
+    /// The scan's YCB id (`025_mug`).
+    pub ycb: String,
+    /// The scan's folder.
+    pub dir: PathBuf,
+}
+
 /// All object classes of one folder, sorted by id.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObjectLibrary {
@@ -17,12 +29,12 @@ impl ObjectLibrary {
     /// The environment variable that overrides the bundled `objects/` folder.
     pub const ENV_DIR: &'static str = "HANDME_OBJECTS";
 
-    /// The folder [`ObjectLibrary::bundled`] loads: `$HANDME_OBJECTS`, else the crate's
-    /// `objects/`.
-    pub fn bundled_dir() -> PathBuf {
+    /// The folder [`ObjectLibrary::bundled`] loads: `$HANDME_OBJECTS`, else `objects/` of
+    /// the data folder ([`crate::data::data_dir`]).
+    pub fn bundled_dir() -> Result<PathBuf, crate::data::DataError> {
         match std::env::var_os(Self::ENV_DIR) {
-            Some(d) if !d.is_empty() => PathBuf::from(d),
-            _ => PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/objects")),
+            Some(d) if !d.is_empty() => Ok(PathBuf::from(d)),
+            _ => crate::data::data_path("objects"),
         }
     }
 
@@ -43,11 +55,27 @@ impl ObjectLibrary {
         assets_dir: &Path,
         only: Option<&[String]>,
     ) -> Result<Vec<String>, ObjectError> {
-        let root = crate::assets::ycb_root(assets_dir);
-        let entries = crate::assets::discover_ycb(&root).map_err(|e| ObjectError::Scan {
-            class: "-".into(),
-            path: root.clone(),
-            message: e.to_string(),
+        self.use_scans_from(&[assets_dir.to_path_buf()], only)
+    }
+
+    /// [`ObjectLibrary::use_scans_of`] with the scans of several assets folders: a scan of a
+    /// later folder replaces one of the same YCB id from an earlier folder
+    /// ([`crate::assets::discover_ycb_in`]).
+    pub fn use_scans_from(
+        &mut self,
+        assets_dirs: &[PathBuf],
+        only: Option<&[String]>,
+    ) -> Result<Vec<String>, ObjectError> {
+        let entries = crate::assets::discover_ycb_in(assets_dirs).map_err(|e| {
+            let path = match &e {
+                crate::assets::YcbError::ReadDir { path, .. } => path.clone(),
+                _ => assets_dirs.first().cloned().unwrap_or_default(),
+            };
+            ObjectError::Scan {
+                class: "-".into(),
+                path,
+                message: e.to_string(),
+            }
         })?;
         let mut used = Vec::new();
         for class in &mut self.classes {
@@ -75,9 +103,25 @@ impl ObjectLibrary {
                 other => other,
             })?;
             class.scan = Some(std::sync::Arc::new(instance));
+            class.scan_dir = Some(entry.dir.clone());
             used.push(class.id.clone());
         }
         Ok(used)
+    }
+
+    /// Which scan each class that uses one uses, sorted by class id.
+    pub fn scan_uses(&self) -> Vec<ScanUse> {
+        self.classes
+            .iter()
+            .filter(|c| c.scan.is_some())
+            .filter_map(|c| {
+                Some(ScanUse {
+                    class: c.id.clone(),
+                    ycb: c.ycb.clone()?,
+                    dir: c.scan_dir.clone()?,
+                })
+            })
+            .collect()
     }
 
     /// The ids of the classes that use a real scan, sorted.
@@ -91,7 +135,7 @@ impl ObjectLibrary {
 
     /// Loads the bundled classes (see [`ObjectLibrary::bundled_dir`]).
     pub fn bundled() -> Result<ObjectLibrary, ObjectError> {
-        Self::load_dir(&Self::bundled_dir())
+        Self::load_dir(&Self::bundled_dir()?)
     }
 
     /// Loads and validates every `*.toml` in `dir`. Reports the problems of every bad file

@@ -20,4 +20,4 @@ pub use class::{
 pub use collision::{ConvexPiece, MassProps, compound_mass_properties};
 pub use error::{FileIssue, ObjectError};
 pub use instance::{ObjectInstance, TRIANGLE_BUDGET};
-pub use library::ObjectLibrary;
+pub use library::{ObjectLibrary, ScanUse};
