@@ -19,14 +19,9 @@
       <inertia ixx="0.0275665" ixy="0" ixz="-0.000521793" iyy="0.030532" iyz="0" izz="0.0379874"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.07875" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.121" length="0.1575"/></geometry>
-      <material name="DarkGrey"/>
-    </visual>
-    <visual>
-      <origin xyz="-0.111 0 0.06" rpy="0 0 0"/>
-      <geometry><box size="0.05 0.09 0.09"/></geometry>
-      <material name="DarkGrey"/>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_0.obj"/></geometry>
+      <material name="Grey"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.07875" rpy="0 0 0"/>
@@ -51,13 +46,8 @@
       <inertia ixx="0.0451746" ixy="0" ixz="0" iyy="0.0404085" iyz="0.00220156" izz="0.0258197"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.10125" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.0855" length="0.2025"/></geometry>
-      <material name="Grey"/>
-    </visual>
-    <visual>
-      <origin xyz="0 -0.0151 0.2025" rpy="1.570796326794897 0 0"/>
-      <geometry><cylinder radius="0.0855" length="0.2012"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_1.obj"/></geometry>
       <material name="Grey"/>
     </visual>
     <collision>
@@ -83,19 +73,14 @@
       <inertia ixx="0.0477779" ixy="0" ixz="0" iyy="0.027785" iyz="0.00316281" izz="0.0420773"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.008149999999999999" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.085" length="0.1523"/></geometry>
-      <material name="Grey"/>
-    </visual>
-    <visual>
-      <origin xyz="0 0.10225 0" rpy="1.570796326794897 0 0"/>
-      <geometry><cylinder radius="0.068" length="0.2045"/></geometry>
-      <material name="Grey"/>
-    </visual>
-    <visual>
-      <origin xyz="0 0.026 0.0785" rpy="0 0 0"/>
-      <geometry><box size="0.16 0.222 0.107"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_2_orange.obj"/></geometry>
       <material name="Orange"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_2_grey.obj"/></geometry>
+      <material name="Grey"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.008149999999999999" rpy="0 0 0"/>
@@ -124,19 +109,19 @@
       <inertia ixx="0.0264001" ixy="0" ixz="0" iyy="0.0233235" iyz="-0.00218175" izz="0.0111686"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.10775" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.068" length="0.2155"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_3.obj"/></geometry>
       <material name="Grey"/>
     </visual>
     <visual>
-      <origin xyz="0 0.0233 0.2155" rpy="1.570796326794897 0 0"/>
-      <geometry><cylinder radius="0.068" length="0.1826"/></geometry>
-      <material name="Grey"/>
-    </visual>
-    <visual>
-      <origin xyz="0 0 0.0165" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.0685" length="0.033"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/band.obj"/></geometry>
       <material name="Silver"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/kuka.obj"/></geometry>
+      <material name="Black"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.10775" rpy="0 0 0"/>
@@ -161,19 +146,14 @@
       <inertia ixx="0.021648" ixy="0" ixz="0" iyy="0.0119472" iyz="0.00143007" izz="0.0180615"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.00685" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.068" length="0.1497"/></geometry>
-      <material name="Grey"/>
-    </visual>
-    <visual>
-      <origin xyz="0 0.09225 0" rpy="1.570796326794897 0 0"/>
-      <geometry><cylinder radius="0.068" length="0.1845"/></geometry>
-      <material name="Grey"/>
-    </visual>
-    <visual>
-      <origin xyz="0 0.0302 0.07215000000000001" rpy="0 0 0"/>
-      <geometry><box size="0.1242 0.194 0.0849"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_4_orange.obj"/></geometry>
       <material name="Orange"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_4_grey.obj"/></geometry>
+      <material name="Grey"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.00685" rpy="0 0 0"/>
@@ -202,19 +182,19 @@
       <inertia ixx="0.0242307" ixy="0" ixz="0" iyy="0.0222627" iyz="-0.00124524" izz="0.00899827"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.10775" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.068" length="0.2155"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_5.obj"/></geometry>
       <material name="Grey"/>
     </visual>
     <visual>
-      <origin xyz="0 0.0155 0.2155" rpy="1.570796326794897 0 0"/>
-      <geometry><cylinder radius="0.0515" length="0.167"/></geometry>
-      <material name="Grey"/>
-    </visual>
-    <visual>
-      <origin xyz="0 0 0.0165" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.0685" length="0.033"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/band.obj"/></geometry>
       <material name="Silver"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/kuka.obj"/></geometry>
+      <material name="Black"/>
     </visual>
     <collision>
       <origin xyz="0 0 0.10775" rpy="0 0 0"/>
@@ -239,13 +219,13 @@
       <inertia ixx="0.00507419" ixy="0" ixz="0" iyy="0.00378323" iyz="2.3057e-06" izz="0.00457143"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.0019" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.066" length="0.1376"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_6_orange.obj"/></geometry>
       <material name="Orange"/>
     </visual>
     <visual>
-      <origin xyz="0 -0.00275 0" rpy="1.570796326794897 0 0"/>
-      <geometry><cylinder radius="0.052" length="0.1675"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_6_grey.obj"/></geometry>
       <material name="Grey"/>
     </visual>
     <collision>
@@ -271,8 +251,8 @@
       <inertia ixx="0.0010128" ixy="0" ixz="0" iyy="0.0010128" iyz="0" izz="0.0016224"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.01255" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.052" length="0.0449"/></geometry>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><mesh filename="iiwa14/meshes/visual/link_7.obj"/></geometry>
       <material name="Grey"/>
     </visual>
     <collision>

@@ -366,3 +366,113 @@ fn reference_render_speed() {
     let perf = p.measure(30, 10).unwrap();
     println!("fast (1 sample, 512 px shadow map): {}", perf.to_json());
 }
+
+/// The robot pixels (any id but background, floor, table and objects) of `robot` drawn in the
+/// reference scene's settled world, from a side view that sees the whole arm at home.
+fn robot_frame(
+    r: &mut Renderer,
+    scene: &handme::scene::Scene,
+    robot: &assets::RobotModel,
+    world: &handme::sim::World,
+) -> handme::render::Frame {
+    let meshes = handme::render::SceneMeshes::upload(r, scene, robot, &[], world).unwrap();
+    let base = scene.robot.world_from_base().translation.vector;
+    let cam = Camera::look_at(
+        Intrinsics::from_vertical_fov(50f64.to_radians(), 320, 320),
+        Point3::new(base.x + 0.5, base.y - 1.6, base.z + 0.9),
+        Point3::new(base.x + 0.25, base.y, base.z + 0.6),
+        Vector3::z(),
+    )
+    .unwrap();
+    r.render(&meshes.render_scene(world), &cam).unwrap()
+}
+
+/// The arm is drawn with Drake's visual meshes: every arm link's visuals are the bundled
+/// mesh files, the arm's silhouette differs from that of the same arm drawn as its collision
+/// primitives (which span the same boxes), and its pixels show both of the meshes' colours.
+#[test]
+fn the_arm_is_drawn_with_its_visual_meshes() {
+    let Some(mut r) = renderer_or_skip() else {
+        return;
+    };
+    let scene = handme::scene::load_scene(&common::root().join("scenes/reference.toml")).unwrap();
+    let robot = assets::load_robot(&scene.robot_urdf, &assets::scene_package_path(&scene)).unwrap();
+    let mesh_dir = common::iiwa_dir().join("meshes/visual");
+    for i in 0..=7 {
+        let link = robot.link(&format!("iiwa_link_{i}")).unwrap();
+        assert!(!link.visuals.is_empty(), "link {i}");
+        for v in &link.visuals {
+            let assets::Geometry::Mesh { path, .. } = &v.geometry else {
+                panic!("link {i}: a visual that is not a mesh: {v:?}");
+            };
+            assert!(
+                path.starts_with(&mesh_dir) && path.is_file(),
+                "{}",
+                path.display()
+            );
+        }
+        assert!(
+            link.collisions
+                .iter()
+                .all(|c| !matches!(c.geometry, assets::Geometry::Mesh { .. })),
+            "link {i}: collisions stay primitives"
+        );
+    }
+    let lib = assets::ObjectLibrary::bundled().unwrap();
+    let mut empty = scene.clone();
+    empty.objects.placed.clear();
+    empty.objects.sample = None;
+    let (world, _) =
+        handme::sim::World::from_scene(&empty, &lib, 0, handme::sim::WorldConfig::default())
+            .unwrap();
+    let mut primitives = robot.clone();
+    for l in primitives.links.iter_mut() {
+        if l.name.starts_with("iiwa_link_") {
+            l.visuals = l.collisions.clone();
+            for v in &mut l.visuals {
+                v.color_rgba = Some([0.6, 0.6, 0.6, 1.0]);
+            }
+        }
+    }
+    let real = robot_frame(&mut r, &empty, &robot, &world);
+    let boxy = robot_frame(&mut r, &empty, &primitives, &world);
+    if let Some(dir) = std::env::var_os("HANDME_RENDER_DUMP") {
+        let dir = PathBuf::from(dir);
+        real.rgb.save(dir.join("arm_meshes.png")).unwrap();
+        boxy.rgb.save(dir.join("arm_primitives.png")).unwrap();
+    }
+    let is_robot = |id: u32| id == handme::render::ID_ROBOT;
+    let (mut both, mut either, mut orange, mut grey) = (0u32, 0u32, 0u32, 0u32);
+    for (k, (&a, &b)) in real.ids.iter().zip(&boxy.ids).enumerate() {
+        both += u32::from(is_robot(a) && is_robot(b));
+        either += u32::from(is_robot(a) || is_robot(b));
+        if is_robot(a) {
+            let [red, green, blue] = real.rgb.as_raw()[3 * k..3 * k + 3] else {
+                unreachable!()
+            };
+            let (red, green, blue) = (i32::from(red), i32::from(green), i32::from(blue));
+            orange += u32::from(red > green + 40 && green > blue + 40);
+            grey += u32::from((red - green).abs() < 12 && (green - blue).abs() < 12 && red > 60);
+        }
+    }
+    let robot_px = real.ids.iter().filter(|&&i| is_robot(i)).count() as u32;
+    let iou = f64::from(both) / f64::from(either.max(1));
+    eprintln!("arm: {robot_px} px, IoU with the primitives {iou:.3}, {orange} orange, {grey} grey");
+    assert!(robot_px > 8000, "the arm is in view: {robot_px} px");
+    assert!(
+        iou < 0.92,
+        "the meshes' silhouette is the primitives' (IoU {iou:.3})"
+    );
+    assert!(
+        iou > 0.5,
+        "the meshes are not where the links are (IoU {iou:.3})"
+    );
+    assert!(
+        orange > robot_px / 20,
+        "orange covers: {orange} of {robot_px} px"
+    );
+    assert!(
+        grey > robot_px / 5,
+        "grey housings: {grey} of {robot_px} px"
+    );
+}

@@ -4,6 +4,9 @@ robots/iiwa14_gripper.urdf from the tables below (standard library only).
 
 Every link's inertia is computed from its collision primitives as solids of uniform density
 scaled to the link's mass (overlaps counted twice: a small over-estimate of the spread).
+The arm's links are drawn with Drake's visual meshes (robots/iiwa14/meshes/visual, in the link
+frames, with Drake's material per mesh); the primitives stay their collision shapes. The
+flange plate and the gripper are drawn as the primitives they are simulated as.
 Run from the repository root: python3 robots/tools/make_urdfs.py
 """
 import math
@@ -67,6 +70,19 @@ ARM_LINKS = {
     "iiwa_flange": (0.136, [
         ("cylinder", (0.04, 0.01), (0, 0, -0.005), R0, SILVER, True),
     ]),
+}
+
+# Drake's visual meshes of each arm link (files in robots/iiwa14/meshes/visual, link frame,
+# zero origin) with the material Drake's OBJ-based URDF gives each.
+ARM_VISUAL_MESHES = {
+    "iiwa_link_0": [("link_0", GREY)],
+    "iiwa_link_1": [("link_1", GREY)],
+    "iiwa_link_2": [("link_2_orange", ORANGE), ("link_2_grey", GREY)],
+    "iiwa_link_3": [("link_3", GREY), ("band", SILVER), ("kuka", BLACK)],
+    "iiwa_link_4": [("link_4_orange", ORANGE), ("link_4_grey", GREY)],
+    "iiwa_link_5": [("link_5", GREY), ("band", SILVER), ("kuka", BLACK)],
+    "iiwa_link_6": [("link_6_orange", ORANGE), ("link_6_grey", GREY)],
+    "iiwa_link_7": [("link_7", GREY)],
 }
 
 #        name, xyz, rpy, limit, velocity, effort, parent, child
@@ -166,15 +182,22 @@ def geometry(kind, dims):
     return f'<sphere radius="{f(dims[0])}"/>'
 
 
-def link_xml(name, mass, shapes, pad_names=False):
+def link_xml(name, mass, shapes, pad_names=False, meshes=None):
+    """meshes: [(path, material)] drawn instead of the primitives (None: the primitives)."""
     com, t = inertia(mass, shapes)
     out = [f'  <link name="{name}">', "    <inertial>", f"      {origin(com, R0)}",
            f'      <mass value="{f(mass)}"/>',
            f'      <inertia ixx="{f(t[0][0])}" ixy="{f(t[0][1])}" ixz="{f(t[0][2])}" '
            f'iyy="{f(t[1][1])}" iyz="{f(t[1][2])}" izz="{f(t[2][2])}"/>', "    </inertial>"]
-    for kind, dims, xyz, rpy, colour, _ in shapes:
-        out += ["    <visual>", f"      {origin(xyz, rpy)}", f"      <geometry>{geometry(kind, dims)}</geometry>",
-                f'      <material name="{colour}"/>', "    </visual>"]
+    if meshes is None:
+        for kind, dims, xyz, rpy, colour, _ in shapes:
+            out += ["    <visual>", f"      {origin(xyz, rpy)}", f"      <geometry>{geometry(kind, dims)}</geometry>",
+                    f'      <material name="{colour}"/>', "    </visual>"]
+    else:
+        for path, colour in meshes:
+            out += ["    <visual>", f"      {origin((0, 0, 0), R0)}",
+                    f'      <geometry><mesh filename="{path}"/></geometry>',
+                    f'      <material name="{colour}"/>', "    </visual>"]
     for shape in shapes:
         kind, dims, xyz, rpy, _c, collides = shape
         if not collides:
@@ -205,14 +228,18 @@ def materials_xml():
             for n, c in MATERIALS.items()]
 
 
-def arm_body():
+def arm_body(mesh_dir):
+    """mesh_dir: the visual meshes' folder relative to the URDF being written."""
+    def meshes(link):
+        return [(f"{mesh_dir}/{stem}.obj", colour) for stem, colour in ARM_VISUAL_MESHES[link]]
+
     out = ['  <link name="base"/>']
     out += joint_xml("iiwa_base_joint", "fixed", "base", "iiwa_link_0", (0, 0, 0), R0)
-    out += link_xml("iiwa_link_0", *ARM_LINKS["iiwa_link_0"])
+    out += link_xml("iiwa_link_0", *ARM_LINKS["iiwa_link_0"], meshes=meshes("iiwa_link_0"))
     for i, (name, xyz, rpy, lim, vel, eff) in enumerate(ARM_JOINTS):
         parent, child = f"iiwa_link_{i}", f"iiwa_link_{i + 1}"
         out += joint_xml(name, "revolute", parent, child, xyz, rpy, (0, 0, 1), (-lim, lim, vel, eff))
-        out += link_xml(child, *ARM_LINKS[child])
+        out += link_xml(child, *ARM_LINKS[child], meshes=meshes(child))
     out += joint_xml("iiwa_joint_flange", "fixed", "iiwa_link_7", "iiwa_flange", (0, 0, 0.045), R0)
     out += link_xml("iiwa_flange", *ARM_LINKS["iiwa_flange"])
     return out
@@ -241,14 +268,15 @@ def write(path, name, what, body):
 
 def main():
     write("robots/iiwa14/iiwa14.urdf", "iiwa14",
-          "KUKA LBR iiwa 14 R820 with primitive geometry; frames base, iiwa_link_0..7, iiwa_flange.",
-          arm_body())
+          "KUKA LBR iiwa 14 R820: Drake's visual meshes, primitive collisions; frames base, iiwa_link_0..7, iiwa_flange.",
+          arm_body("meshes/visual"))
     write("robots/gripper/parallel_gripper.urdf", "parallel_gripper",
           "Parallel-jaw gripper (Robotiq 2F-85-like); frames gripper_base (mounting face), gripper_tcp.",
           gripper_body())
     mount = joint_xml("gripper_mount_joint", "fixed", "iiwa_flange", "gripper_base", (0, 0, 0), R0)
     write("robots/iiwa14_gripper.urdf", "iiwa14_gripper",
-          "The iiwa14 arm with the parallel gripper on iiwa_flange.", arm_body() + mount + gripper_body())
+          "The iiwa14 arm with the parallel gripper on iiwa_flange.",
+          arm_body("iiwa14/meshes/visual") + mount + gripper_body())
 
 
 if __name__ == "__main__":
