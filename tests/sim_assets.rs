@@ -599,3 +599,45 @@ fn scans_replace_the_proxies_that_have_one() {
     assert_eq!(can.dir, src.with_file_name("005_tomato_soup_can"));
     std::fs::remove_dir_all(&tmp).ok();
 }
+
+/// A scan lies wherever its scan frame put it (the power drill's footprint centre is 47 mm off
+/// its origin), so its footprint is a disc about its own centre, not about the origin. With
+/// discs about the origins, the bundled scans left workshop_bench no room for five objects
+/// in episodes 0072 (run seed 0) and 0049, 0072 and 0076 (run seed 1).
+#[test]
+fn scan_footprints_are_centred_on_the_scans() {
+    let mut lib = lib();
+    lib.use_scans(&crate::common::ycb_assets()).unwrap();
+    for (seed, ids) in [
+        (0, &["workshop_bench/0072"][..]),
+        (
+            1,
+            &[
+                "workshop_bench/0049",
+                "workshop_bench/0072",
+                "workshop_bench/0076",
+            ],
+        ),
+    ] {
+        let mut cfg = handme::bench::BenchConfig::defaults(std::env::temp_dir()).unwrap();
+        cfg.seed = seed;
+        let suite = handme::bench::load_suite(&cfg, &lib).unwrap();
+        for id in ids {
+            let spec = suite.episodes.iter().find(|e| e.episode_id == *id).unwrap();
+            let scene = handme::bench::episode_scene(&suite.scenes[spec.scene_index], spec);
+            let (w, placed) = World::from_scene(&scene, &lib, spec.seed, WorldConfig::default())
+                .unwrap_or_else(|e| panic!("{id} (seed {seed}) with scans: {e}"));
+            assert_eq!(placed.len(), 5, "{id}");
+            // Every object still rests inside the sample region's band of the bench.
+            for p in &placed {
+                let pose = w.object_pose(p.index).unwrap();
+                let t = pose.translation.vector;
+                assert!(
+                    t.x.abs() < 0.7 && (0.32..0.92).contains(&t.y),
+                    "{}: {t}",
+                    p.name
+                );
+            }
+        }
+    }
+}

@@ -57,13 +57,45 @@ fn asset_err(file: impl std::fmt::Display, e: impl std::fmt::Display) -> SimErro
     }
 }
 
-/// Radius about the origin of the xy footprint of `pieces` (m).
-fn footprint_radius(pieces: &[Vec<[f32; 3]>]) -> f64 {
+/// Radius about `centre_xy_m` of the xy footprint of `pieces` (m).
+fn footprint_radius(pieces: &[Vec<[f32; 3]>], centre_xy_m: [f64; 2]) -> f64 {
     pieces
         .iter()
         .flatten()
-        .map(|p| f64::from(p[0]).hypot(f64::from(p[1])))
+        .map(|p| (f64::from(p[0]) - centre_xy_m[0]).hypot(f64::from(p[1]) - centre_xy_m[1]))
         .fold(0.0, f64::max)
+}
+
+/// The centre of an object's footprint in its own frame, which the layout places: the origin
+/// for a proxy (authored with its footprint centred there), the centre of the xy bounding box
+/// of the collision pieces for a real scan (which lies wherever its scan frame put it, up to
+/// 5 cm off the origin: a disc about the origin would claim room the object does not need).
+fn footprint_centre(pieces: &[Vec<[f32; 3]>], is_scan: bool) -> [f64; 2] {
+    if !is_scan {
+        return [0.0, 0.0];
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in pieces.iter().flatten() {
+        for a in 0..2 {
+            lo[a] = lo[a].min(f64::from(p[a]));
+            hi[a] = hi[a].max(f64::from(p[a]));
+        }
+    }
+    if lo[0] > hi[0] {
+        return [0.0, 0.0];
+    }
+    [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0]
+}
+
+/// Where the object's origin goes so that its footprint centre `centre_xy_m` (object frame)
+/// lands on `xy` with the object turned by `yaw`.
+fn origin_xy(xy: [f64; 2], yaw: f64, centre_xy_m: [f64; 2]) -> [f64; 2] {
+    if centre_xy_m == [0.0, 0.0] {
+        return xy;
+    }
+    let (s, c) = yaw.sin_cos();
+    let [cx, cy] = centre_xy_m;
+    [xy[0] - (c * cx - s * cy), xy[1] - (s * cx + c * cy)]
 }
 
 /// Scene context with a footprint for every class the scene names: the nominal instance's
@@ -90,21 +122,24 @@ fn context(scene: &Scene, lib: &ObjectLibrary) -> Result<SceneContext, SimError>
             .iter()
             .map(|p| p.points_m.clone())
             .collect();
+        let centre = footprint_centre(&pieces, class.scan.is_some());
         ctx.classes.insert(
             id.to_string(),
             ClassInfo {
-                footprint_radius_m: footprint_radius(&pieces) * scale.max(1.0),
+                footprint_radius_m: footprint_radius(&pieces, centre) * scale.max(1.0),
             },
         );
     }
     Ok(ctx)
 }
 
-/// One object to place: its spec, first pose and footprint.
+/// One object to place: its spec, first pose (of its footprint centre) and footprint.
 struct Item {
     spec: ObjectSpec,
     xy: [f64; 2],
     yaw: f64,
+    /// The footprint's centre in the object frame ([`footprint_centre`]).
+    centre_xy_m: [f64; 2],
     radius_m: f64,
     sampled: bool,
 }
@@ -119,10 +154,11 @@ impl World {
     /// Objects: the layout is [`scene::layout_objects`] with the seed derived from the
     /// scene's `sample.seed` and `seed` (so the classes, positions and yaws are exactly the
     /// scene layer's rules: explicit placements, pool without replacement, spacing and
-    /// footprints); object k is `ObjectClass::instance(s_k)` with `s_k` derived from `seed`
-    /// and k. All are dropped from [`WorldConfig::drop_height_m`] and settled together; an
-    /// object that falls off, tips, does not come to rest or interpenetrates is taken out and
-    /// tried again: a sampled one at a new seeded spot in the sample region (clear of the
+    /// footprints; the layout places each footprint's centre, which is the origin of a proxy
+    /// and the middle of a real scan's collision pieces); object k is
+    /// `ObjectClass::instance(s_k)` with `s_k` derived from `seed` and k. All are dropped
+    /// from [`WorldConfig::drop_height_m`] and settled together; an object that falls off,
+    /// tips, does not come to rest or interpenetrates is taken out and tried again: a sampled one at a new seeded spot in the sample region (clear of the
     /// others by the spacing and footprints), an explicit one at its own pose, up to
     /// [`WorldConfig::placement_tries`] tries. Then [`SimError::PlacementFailed`] names the
     /// objects that could not be placed. The same scene, library, seed and config give a
@@ -169,8 +205,10 @@ impl World {
                 .map_err(|e| asset_err(class.source.display(), e))?;
             let mut spec = ObjectSpec::from_instance(&instance);
             spec.name = format!("{}_{k}", pose.class);
+            let centre_xy_m = footprint_centre(&spec.pieces, class.scan.is_some());
             items.push(Item {
-                radius_m: footprint_radius(&spec.pieces),
+                radius_m: footprint_radius(&spec.pieces, centre_xy_m),
+                centre_xy_m,
                 xy: pose.xy_m,
                 yaw: pose.yaw_rad,
                 sampled: pose.sampled,
@@ -252,7 +290,8 @@ impl World {
             let mut spawned = Vec::new();
             for &k in &pending {
                 tries[k] += 1;
-                let pose: Isometry3<f64> = self.drop_pose(&items[k].spec, xy[k], yaw[k]);
+                let at = origin_xy(xy[k], yaw[k], items[k].centre_xy_m);
+                let pose: Isometry3<f64> = self.drop_pose(&items[k].spec, at, yaw[k]);
                 match self.spawn(slot[k], &items[k].spec, &pose) {
                     Ok(()) => {
                         let i = slot[k].unwrap_or(self.objects.len() - 1);
