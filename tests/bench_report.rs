@@ -467,6 +467,17 @@ fn summary_json_round_trips_and_rejects_unknown_fields() {
 fn markdown_has_headline_rows_and_fits_a_terminal() {
     let s = summarize(&records(), &run_info());
     let md = summary_markdown(&s);
+    assert!(md.contains("\nobjects: procedural proxies only\n"), "{md}");
+    let mut info = run_info();
+    info.config["scans"] = serde_json::json!([
+        {"class": "mug", "ycb": "025_mug", "dir": "objects/ycb/025_mug"},
+        {"class": "apple", "ycb": "013_apple", "dir": "objects/ycb/013_apple"},
+    ]);
+    let scans = summary_markdown(&summarize(&records(), &info));
+    assert!(
+        scans.contains("\nobjects: real YCB scans for 2 classes"),
+        "{scans}"
+    );
     for row in [
         "| retrieval top-1    | 66.7% | 30.0% - 90.3% | 4/6 |",
         "| retrieval top-2    | 83.3% |",

@@ -147,6 +147,33 @@ fn objects_marks_the_bundled_ycb_sources() {
     assert_ne!(size, proxy_size);
     // The YCB mug is about 12 cm across the handle and 8 cm tall.
     assert!(size.iter().all(|&s| (0.05..0.16).contains(&s)), "{size:?}");
+    // --assets adds to the bundled scans; a folder without ycb/ is refused, and so is asking
+    // for proxies only and for more scans at once.
+    let (code, json, stderr) = handme(&["objects", "--json", "--assets", "objects"]);
+    assert_eq!(code, 0, "{stderr}");
+    let again = json["classes"].as_array().unwrap();
+    assert_eq!(again.len(), classes.len());
+    for (a, b) in classes.iter().zip(again) {
+        let strip = |c: &serde_json::Value| {
+            let mut c = c.clone();
+            c.as_object_mut().unwrap().remove("scan_dir");
+            c
+        };
+        assert_eq!(strip(a), strip(b));
+    }
+    let mug = again.iter().find(|c| c["id"] == "mug").unwrap();
+    assert_eq!(
+        mug["scan_dir"], "objects/ycb/025_mug",
+        "the --assets scan wins"
+    );
+    let (code, _, stderr) = handme(&["objects", "--assets", "scenes"]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("--assets scenes") && stderr.contains("ycb/"),
+        "{stderr}"
+    );
+    let (code, _, stderr) = handme(&["objects", "--proxies", "--assets", "objects"]);
+    assert_eq!(code, 1, "{stderr}");
 }
 
 #[test]

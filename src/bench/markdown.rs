@@ -144,6 +144,17 @@ fn group_table(first: &str, groups: &std::collections::BTreeMap<String, GroupSta
     )
 }
 
+/// Which objects the run used: how many classes were real scans (named in `run.json`'s
+/// `scans`), or the procedural proxies only.
+fn objects_line(s: &Summary) -> String {
+    match s.config["scans"].as_array().map_or(0, Vec::len) {
+        0 => "objects: procedural proxies only".to_string(),
+        n => format!(
+            "objects: real YCB scans for {n} classes (run.json `scans`), proxies for the rest"
+        ),
+    }
+}
+
 /// `summary.md`: the headline rates with 95% intervals, then breakdowns by verb, class and
 /// scene, failure reasons and stage times. Also the table `handme bench` prints at the end.
 pub fn summary_markdown(s: &Summary) -> String {
@@ -160,6 +171,7 @@ pub fn summary_markdown(s: &Summary) -> String {
         duration(s.timing.wall_s),
         s.episodes_per_s
     );
+    let _ = writeln!(md, "{}\n", objects_line(s));
 
     let headline = |name: &str, k: usize, n: usize, rate: f64, ci: [f64; 2]| {
         vec![
