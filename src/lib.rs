@@ -3,10 +3,12 @@
 //!
 //! The library is layered; each module is one stage with a facade (see `ARCHITECTURE.md`):
 //! `scene` → `assets` → `sim` → `render` → `lang`/`model` → `grasp` → `bench`, with `seed`
-//! (seed mixing) below them all.
+//! (seed mixing) below them all; `data` finds the folder of the bundled files (models,
+//! objects, scenes, robots).
 
 pub mod assets;
 pub mod bench;
+pub mod data;
 pub mod grasp;
 pub mod lang;
 pub mod model;

@@ -982,9 +982,10 @@ fn bundled_model_beats_random_on_rendered_unseen_classes() {
     let all = crops.class_records();
     let test = Split::select(&split.test, &all).unwrap();
     assert!(split.train.iter().all(|id| !split.test.contains(id)));
-    // One run, two crops a class: a small fixed evaluation set rendered now.
+    // Three runs, two crops a class: a small fixed evaluation set rendered now (one run of
+    // about 40 tasks moves by several points with the draw).
     let config = EvalConfig::new()
-        .with_runs(1)
+        .with_runs(3)
         .with_crops_per_class(2)
         .with_seed(12345)
         .with_examples(0);
@@ -995,12 +996,18 @@ fn bundled_model_beats_random_on_rendered_unseen_classes() {
         report.tasks, report.top1, report.top2
     );
     assert!(report.tasks >= 20, "{} tasks", report.tasks);
+    // The model scores 37% top-1 (60% top-2) on these classes over 5 full runs; chance is
+    // 20% (40%).
     assert!(
-        report.top1 > report.random_top1 + 0.1,
+        report.top1 > report.random_top1 + 0.08,
         "top-1 {}",
         report.top1
     );
-    assert!(report.top2 > report.random_top2, "top-2 {}", report.top2);
+    assert!(
+        report.top2 > report.random_top2 + 0.1,
+        "top-2 {}",
+        report.top2
+    );
 }
 
 fn handme_cmd() -> std::process::Command {

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::assets::{ObjectLibrary, RobotModel};
+use crate::assets::{ObjectLibrary, RobotModel, ScanUse};
 use crate::model::{Split, bundled_model_dir, fnv1a};
 use crate::render::{AdapterChoice, CropConfig, CropMode, RenderConfig, Renderer};
 use crate::scene::{Scene, load_scene};
@@ -120,9 +120,10 @@ pub struct BenchConfig {
     pub answers: Answers,
 }
 
-/// The default suite: every scene in the crate's `scenes/` folder, by name.
+/// The default suite: every scene in the data folder's `scenes/` ([`crate::data::data_dir`]),
+/// by name.
 pub fn default_suite() -> Result<Vec<PathBuf>, BenchError> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let dir = crate::data::data_path("scenes")?;
     let rd = std::fs::read_dir(&dir).map_err(|e| BenchError::io(&dir, e))?;
     let mut out: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -142,7 +143,7 @@ impl BenchConfig {
             episodes_per_scene: None,
             seed: 0,
             retriever: RetrieverSpec::Embedding {
-                model_dir: bundled_model_dir(),
+                model_dir: bundled_model_dir()?,
             },
             policy_timeout_s: 10.0,
             jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -164,7 +165,8 @@ impl BenchConfig {
 /// The official class split of the bundled object library.
 fn official_split() -> Result<Split, BenchError> {
     let lib = ObjectLibrary::bundled().map_err(|e| BenchError::Scene {
-        file: ObjectLibrary::bundled_dir().display().to_string(),
+        file: ObjectLibrary::bundled_dir()
+            .map_or_else(|d| d.to_string(), |p| p.display().to_string()),
         message: e.to_string(),
     })?;
     let path = crate::model::official_split_path(lib.dir());
@@ -239,10 +241,10 @@ pub struct Manifest {
     pub total_episodes: usize,
     /// The shard this folder holds (`None`: all episodes).
     pub shard: Option<Shard>,
-    /// The classes whose real scan replaced the proxy (`--assets`), sorted; empty: proxies
-    /// only.
+    /// The classes whose real scan replaced the proxy, with the scan's YCB id and folder,
+    /// sorted by class; empty: proxies only (`--proxies`).
     #[serde(default)]
-    pub scans: Vec<String>,
+    pub scans: Vec<ScanUse>,
     /// Level of detail of the drawn meshes in metres (0, what runs before it was recorded
     /// drew: every mesh as loaded).
     #[serde(default)]
@@ -370,7 +372,7 @@ pub fn load_suite(cfg: &BenchConfig, lib: &ObjectLibrary) -> Result<Suite, Bench
         policy_timeout_s: cfg.policy_timeout_s,
         total_episodes: episodes.len(),
         shard: cfg.shard,
-        scans: lib.scan_classes(),
+        scans: lib.scan_uses(),
         lod_error_m: cfg.lod_error_m,
         answers: cfg.answers,
         split: cfg.split.clone(),
