@@ -475,6 +475,12 @@ fn answer_sides_sum_to_the_run_and_cluster_intervals_are_seeded() {
         handme::bench::cluster_bootstrap(&[], 10).retrieval_top1_ci95,
         [0.0, 1.0]
     );
+    let one = handme::bench::cluster_bootstrap(&[(17, 10, 10)], 100);
+    assert_eq!(
+        one.retrieval_top1_ci95,
+        [0.0, 1.0],
+        "one class: unknown spread"
+    );
 }
 
 #[test]

@@ -153,10 +153,12 @@ pub struct ClusterInterval {
 
 /// The percentile interval of (top-1, end-to-end) rates over `resamples` draws of
 /// `clusters.len()` clusters with replacement; each cluster is (episodes, top-1 successes,
-/// end-to-end successes). Seeded: the same clusters give the same interval.
+/// end-to-end successes). Seeded: the same clusters give the same interval. Fewer than two
+/// clusters give `[0, 1]`: the spread between classes cannot be estimated.
 pub fn cluster_bootstrap(clusters: &[(usize, usize, usize)], resamples: usize) -> ClusterInterval {
     let k = clusters.len();
-    if k == 0 || resamples == 0 {
+    // One cluster says nothing about how classes vary: the interval is unknown.
+    if k < 2 || resamples == 0 {
         return ClusterInterval {
             clusters: k,
             resamples,
