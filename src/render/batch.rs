@@ -12,8 +12,8 @@ use rand_chacha::ChaCha8Rng;
 use super::camera::{Camera, Intrinsics};
 use super::error::RenderError;
 use super::frame::Frame;
-use super::renderer::{MeshId, Renderer, View};
-use super::scene::{DrawItem, Lighting};
+use super::renderer::{Renderer, View};
+use super::scene::{DrawItem, Lighting, MeshId};
 
 /// One small view: a camera whose intrinsics are `tile_px` square, what it sees, its light.
 #[derive(Clone, Debug, PartialEq)]

@@ -3,7 +3,23 @@
 use std::sync::{Arc, Mutex, PoisonError};
 
 use super::error::RenderError;
-use super::renderer::ATTACHMENTS;
+
+pub(super) const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Ids travel through an `R32Float` attachment under MSAA: `R32Uint` is not multisampled on
+/// every adapter, `R32Float` is, and integers below 2^24 are exact in it.
+pub(super) const ID_MS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+pub(super) const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+pub(super) const LINEAR_DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+pub(super) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Every attachment format the passes draw into, and whether it is multisampled when the
+/// renderer is (adapter choice skips adapters that cannot render one of them).
+pub(super) const ATTACHMENTS: [(wgpu::TextureFormat, bool); 5] = [
+    (COLOUR_FORMAT, true),
+    (ID_MS_FORMAT, true),
+    (DEPTH_FORMAT, true),
+    (ID_FORMAT, false),
+    (LINEAR_DEPTH_FORMAT, false),
+];
 
 /// How to choose the graphics adapter.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]

@@ -60,8 +60,8 @@ pub use frame::{Frame, id_colour};
 pub use gallery::{GalleryEntry, contact_sheet, gallery_entries};
 pub use primitives::{box_mesh, capsule_mesh, cylinder_mesh, sphere_mesh};
 pub use readback::ReadbackLayout;
-pub use renderer::{DEFAULT_LOD_ERROR_MM, MeshId, RenderConfig, RenderTimings, Renderer};
-pub use scene::{DrawItem, Lighting, RenderScene};
+pub use renderer::{DEFAULT_LOD_ERROR_MM, RenderConfig, RenderTimings, Renderer};
+pub use scene::{DrawItem, Lighting, MeshId, RenderScene};
 pub use world::{SceneMeshes, SceneObject, SceneSetup, camera_from_scene, pose_json};
 
 /// Instance id of pixels where nothing was drawn.

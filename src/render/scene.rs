@@ -2,7 +2,9 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use super::renderer::MeshId;
+/// Handle of a mesh uploaded to one [`Renderer`](super::Renderer).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct MeshId(pub u32);
 
 /// One mesh instance to draw.
 #[derive(Clone, Copy, Debug, PartialEq)]

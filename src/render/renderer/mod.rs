@@ -5,7 +5,10 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use super::camera::Camera;
-use super::device::{self, AdapterChoice, Gpu};
+use super::device::{
+    self, AdapterChoice, COLOUR_FORMAT, DEPTH_FORMAT, Gpu, ID_FORMAT, ID_MS_FORMAT,
+    LINEAR_DEPTH_FORMAT,
+};
 use super::error::RenderError;
 use super::frame::Frame;
 use super::scene::{DrawItem, Lighting, RenderScene};
@@ -22,27 +25,6 @@ use meshes::{GpuMesh, LodIndices};
 use passes::{DrawUniform, FrameUniform};
 use pipelines::{Layouts, Pipelines};
 use targets::Targets;
-
-const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-/// Ids travel through an `R32Float` attachment under MSAA: `R32Uint` is not multisampled on
-/// every adapter, `R32Float` is, and integers below 2^24 are exact in it.
-const ID_MS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
-const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
-const LINEAR_DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// Every attachment format the passes draw into, and whether it is multisampled when the
-/// renderer is (adapter choice skips adapters that cannot render one of them).
-pub(super) const ATTACHMENTS: [(wgpu::TextureFormat, bool); 5] = [
-    (COLOUR_FORMAT, true),
-    (ID_MS_FORMAT, true),
-    (DEPTH_FORMAT, true),
-    (ID_FORMAT, false),
-    (LINEAR_DEPTH_FORMAT, false),
-];
-
-/// Handle of a mesh uploaded to one [`Renderer`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct MeshId(pub u32);
 
 /// Renderer settings.
 #[derive(Clone, Debug, PartialEq)]
@@ -67,6 +49,8 @@ pub struct RenderConfig {
     /// Skip triangles facing away from the camera (and from the light in the shadow pass).
     /// Right for closed meshes wound counter-clockwise outward (the [`Mesh`] contract) and
     /// about twice as fast on CPU adapters; turn off for meshes with unreliable winding.
+    ///
+    /// [`Mesh`]: crate::assets::Mesh
     pub cull_back_faces: bool,
     /// Level of detail for the camera passes: each mesh is drawn simplified (edge collapses
     /// by meshoptimizer, UV seams and borders kept) to at most this deviation from its

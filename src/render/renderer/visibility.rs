@@ -29,6 +29,8 @@ impl Renderer {
     /// object id (`>= FIRST_OBJECT_ID`) present in `scene.items`, drawing only that object's
     /// items, all in one submission, resolved like [`Frame::ids`]. Pixels outside
     /// the image are not counted, so leaving the frame is not occlusion.
+    ///
+    /// [`Frame::ids`]: crate::render::Frame::ids
     pub fn unoccluded_pixel_counts(
         &mut self,
         scene: &RenderScene,
