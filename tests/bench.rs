@@ -1002,3 +1002,39 @@ fn readme_lists_every_failure_reason() {
     assert_eq!(listed.len(), listed_set.len(), "a reason listed twice");
     assert_eq!(listed_set, names, "README's failure reasons");
 }
+
+/// `--answers val` on a scene with no validation class to ask for: the scene is left out,
+/// said on stderr and in summary.md, and the run goes on with the others.
+#[test]
+fn a_scene_without_answers_of_the_side_is_left_out_and_said() {
+    let out = tmp_dir("answers-val");
+    let out_s = out.to_string_lossy().to_string();
+    let kitchen = root().join("scenes/kitchen_counter.toml");
+    let small = small_scene();
+    let (code, json, stderr) = handme(&[
+        "bench",
+        &kitchen.to_string_lossy(),
+        &small.to_string_lossy(),
+        "--answers",
+        "val",
+        "--episodes",
+        "1",
+        "--retriever",
+        "random",
+        "--jobs",
+        "1",
+        "--out",
+        &out_s,
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(json["episodes"], 1, "only the small scene ran");
+    assert!(
+        stderr.contains("scene kitchen_counter left out"),
+        "{stderr}"
+    );
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(md.contains("scene `kitchen_counter` left out"), "{md}");
+    assert_eq!(json["by_answer_side"]["val"]["episodes"], 1);
+    let _ = std::fs::remove_dir_all(&out);
+}

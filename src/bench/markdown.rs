@@ -212,6 +212,19 @@ fn side_section(s: &Summary) -> String {
     md
 }
 
+/// The scenes the run left out because none of their verbs could be asked for with an answer
+/// of the run's side (`run.json` `skipped_scenes`), by name.
+pub(crate) fn skipped_scenes(s: &Summary) -> Vec<(String, String)> {
+    s.config["skipped_scenes"]
+        .as_object()
+        .map(|m| {
+            m.iter()
+                .map(|(k, v)| (k.clone(), v.as_str().unwrap_or_default().to_string()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// Which objects the run used: how many classes were real scans (named in `run.json`'s
 /// `scans`), or the procedural proxies only.
 fn objects_line(s: &Summary) -> String {
@@ -240,6 +253,9 @@ pub fn summary_markdown(s: &Summary) -> String {
         s.episodes_per_s
     );
     let _ = writeln!(md, "{}\n", objects_line(s));
+    for (scene, why) in skipped_scenes(s) {
+        let _ = writeln!(md, "scene `{scene}` left out: {why}\n");
+    }
 
     let headline = |name: &str, k: usize, n: usize, rate: f64, ci: [f64; 2]| {
         vec![

@@ -209,6 +209,14 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
     };
     end_policies_on_signal(&cfg.out);
     let out = bench::run(&cfg, &lib, &progress).map_err(bench_error)?;
+    if let Some(skipped) = out.summary.config["skipped_scenes"].as_object() {
+        for (scene, why) in skipped {
+            eprintln!(
+                "scene {scene} left out: {}",
+                why.as_str().unwrap_or_default()
+            );
+        }
+    }
     if out.policy_restarts > 0 {
         eprintln!(
             "the external policy was restarted {} time(s); its stderr is in {}",
