@@ -32,12 +32,12 @@ fn head_nouns_and_shared_tokens() {
         "placeholders are not words"
     );
     assert_eq!(
-        head_noun("phillips screwdriver", &shared).as_deref(),
+        head_noun("phillips screwdriver", shared).as_deref(),
         Some("screwdriver")
     );
-    assert_eq!(head_noun("can of soup", &shared).as_deref(), Some("soup"));
+    assert_eq!(head_noun("can of soup", shared).as_deref(), Some("soup"));
     assert_eq!(
-        content_tokens("box of crackers", &shared),
+        content_tokens("box of crackers", shared),
         ["box", "crackers"]
     );
     let classes = library_classes();
@@ -116,7 +116,7 @@ fn held_out_noun_tokens_never_reach_training_for_seeds_0_to_9() {
         let data = TrainingData::new(train, &tokens, &DataConfig::new()).unwrap();
         for (c, nouns) in data.classes.iter().zip(&data.nouns) {
             for noun in nouns {
-                for t in content_tokens(noun, &shared) {
+                for t in content_tokens(noun, shared) {
                     assert!(
                         !tokens.contains(&t),
                         "seed {seed}: training noun {noun:?} of {} has held-out token {t:?}",
@@ -132,7 +132,7 @@ fn held_out_noun_tokens_never_reach_training_for_seeds_0_to_9() {
             .iter()
             .filter(|c| {
                 c.nouns.iter().any(|n| {
-                    let ct = content_tokens(n, &shared);
+                    let ct = content_tokens(n, shared);
                     !ct.is_empty() && ct.iter().all(|t| !vocab.contains(t))
                 })
             })

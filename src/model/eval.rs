@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::data::{choose, shuffle, sub_seed};
 use super::inference::dot;
 use super::split::{VerbTwin, content_tokens, shared_tokens, verb_twins};
-use super::training::crop_seed;
+use super::training::{crop_seed, fetch_crops};
 use super::{ClassRecord, CropSource, EmbeddingModel, ModelError};
 use crate::lang::{TemplateKind, TemplateRole, render_command, templates};
 
@@ -208,7 +208,7 @@ impl TaskRules {
             .nouns
             .iter()
             .filter(|n| {
-                let content = content_tokens(n, &shared);
+                let content = content_tokens(n, shared);
                 match &self.known_tokens {
                     None => true,
                     Some(known) => {
@@ -351,18 +351,7 @@ fn run_crops(
     let mut images = Vec::with_capacity(classes.len());
     let mut embeds = Vec::with_capacity(classes.len());
     for c in classes {
-        let imgs = crops
-            .crops(&c.id, n_crops, crop_seed(run_seed, &c.id, 7))
-            .map_err(|source| ModelError::Crops {
-                class_id: c.id.clone(),
-                source,
-            })?;
-        if imgs.len() != n_crops {
-            return Err(ModelError::Crops {
-                class_id: c.id.clone(),
-                source: format!("asked for {n_crops} crops, got {}", imgs.len()).into(),
-            });
-        }
+        let imgs = fetch_crops(crops, &c.id, n_crops, crop_seed(run_seed, &c.id, 7))?;
         embeds.push(model.embed_crops(&imgs)?);
         images.push(imgs);
     }
@@ -484,7 +473,7 @@ impl Tally {
         t.1 += 1;
         if let Some(noun) = &task.noun {
             let shared = shared_tokens();
-            let content = content_tokens(noun, &shared);
+            let content = content_tokens(noun, shared);
             self.nouns_total += 1;
             self.nouns_unknown += usize::from(
                 !content.is_empty()

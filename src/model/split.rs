@@ -41,14 +41,18 @@ pub const SPLIT_PROCEDURE_VERSION: u32 = 1;
 /// The tokens classes on different sides may share in their nouns: every word of the command
 /// templates (verb-only and noun-and-verb, training and held-out phrasings) and
 /// [`FUNCTION_WORDS`]. A fixed, listed set: `handme split` prints it.
-pub fn shared_tokens() -> BTreeSet<String> {
-    VERB_ONLY_TEMPLATES
-        .iter()
-        .chain(NOUN_AND_VERB_TEMPLATES)
-        .flat_map(|t| tokenize(&render_command(t, "", "")))
-        .chain(FUNCTION_WORDS.iter().map(|w| w.to_string()))
-        .filter(|t| t.chars().all(char::is_alphanumeric))
-        .collect()
+/// Built once: every noun check of training and evaluation asks for it.
+pub fn shared_tokens() -> &'static BTreeSet<String> {
+    static SHARED: std::sync::OnceLock<BTreeSet<String>> = std::sync::OnceLock::new();
+    SHARED.get_or_init(|| {
+        VERB_ONLY_TEMPLATES
+            .iter()
+            .chain(NOUN_AND_VERB_TEMPLATES)
+            .flat_map(|t| tokenize(&render_command(t, "", "")))
+            .chain(FUNCTION_WORDS.iter().map(|w| w.to_string()))
+            .filter(|t| t.chars().all(char::is_alphanumeric))
+            .collect()
+    })
 }
 
 /// The content tokens of a noun phrase: its alphanumeric tokens outside `shared`, in order.
@@ -71,7 +75,7 @@ pub fn held_out_tokens(held_out: &[ClassRecord]) -> BTreeSet<String> {
     let shared = shared_tokens();
     held_out
         .iter()
-        .flat_map(|c| c.nouns.iter().flat_map(|n| content_tokens(n, &shared)))
+        .flat_map(|c| c.nouns.iter().flat_map(|n| content_tokens(n, shared)))
         .collect()
 }
 
@@ -89,7 +93,7 @@ pub fn head_noun_groups(classes: &[ClassRecord]) -> Vec<Vec<usize>> {
     }
     let mut first_with_head: BTreeMap<String, usize> = BTreeMap::new();
     for (i, c) in classes.iter().enumerate() {
-        for head in c.nouns.iter().filter_map(|n| head_noun(n, &shared)) {
+        for head in c.nouns.iter().filter_map(|n| head_noun(n, shared)) {
             match first_with_head.get(&head) {
                 Some(&j) => {
                     let (a, b) = (root(&mut parent, i), root(&mut parent, j));

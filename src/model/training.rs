@@ -410,6 +410,29 @@ pub(crate) fn crop_seed(seed: u64, class_id: &str, stream: u64) -> u64 {
     sub_seed(seed ^ fnv1a(class_id.as_bytes()), stream)
 }
 
+/// `n` crops of `class_id` from `crops`; a source that fails or returns another count is an
+/// error naming the class.
+pub(crate) fn fetch_crops(
+    crops: &dyn CropSource,
+    class_id: &str,
+    n: usize,
+    seed: u64,
+) -> Result<Vec<image::RgbImage>, ModelError> {
+    let imgs = crops
+        .crops(class_id, n, seed)
+        .map_err(|source| ModelError::Crops {
+            class_id: class_id.to_string(),
+            source,
+        })?;
+    if imgs.len() != n {
+        return Err(ModelError::Crops {
+            class_id: class_id.to_string(),
+            source: format!("asked for {n} crops, got {}", imgs.len()).into(),
+        });
+    }
+    Ok(imgs)
+}
+
 /// Names of the files in a model directory.
 pub(crate) mod files {
     /// The weights (burnpack).
@@ -473,18 +496,7 @@ pub fn train(
             done: k,
             total: data.classes.len(),
         });
-        let imgs = crops
-            .crops(&c.id, n_crops, crop_seed(config.seed, &c.id, 1))
-            .map_err(|source| ModelError::Crops {
-                class_id: c.id.clone(),
-                source,
-            })?;
-        if imgs.len() != n_crops {
-            return Err(ModelError::Crops {
-                class_id: c.id.clone(),
-                source: format!("asked for {n_crops} crops, got {}", imgs.len()).into(),
-            });
-        }
+        let imgs = fetch_crops(crops, &c.id, n_crops, crop_seed(config.seed, &c.id, 1))?;
         pixels.push(imgs.iter().map(|im| image_to_chw(im, size)).collect());
         if config.data.flip {
             flipped.push(
