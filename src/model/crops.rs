@@ -1,13 +1,17 @@
-//! Where object crops come from: the [`CropSource`] trait, a disk cache around any source, a
-//! synthetic source for tests, and the image → tensor conversion.
+//! Where object crops come from: the [`CropSource`] trait, a disk cache and an in-memory memo
+//! around any source, a synthetic source for tests, the per-class crop seeds, and the image →
+//! tensor conversion.
 
+use std::cell::RefCell;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use image::{Rgb, RgbImage};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::ClassRecord;
+use super::data::sub_seed;
+use super::{ClassRecord, ModelError};
 
 /// The error a crop source may return (the renderer's own error type, boxed).
 pub type CropError = Box<dyn std::error::Error + Send + Sync>;
@@ -225,4 +229,66 @@ impl CropSource for SyntheticCrops {
             .collect();
         Ok(out)
     }
+}
+
+/// Wraps a crop source and keeps every answer in memory (crops asked for again, such as the
+/// held-out crops evaluated after every epoch, are not fetched again).
+pub(crate) struct MemoCrops<'a> {
+    inner: &'a dyn CropSource,
+    memo: RefCell<HashMap<(String, usize, u64), Vec<image::RgbImage>>>,
+}
+
+impl<'a> MemoCrops<'a> {
+    pub(crate) fn new(inner: &'a dyn CropSource) -> Self {
+        Self {
+            inner,
+            memo: RefCell::new(HashMap::new()),
+        }
+    }
+}
+
+impl CropSource for MemoCrops<'_> {
+    fn crops(
+        &self,
+        class_id: &str,
+        n: usize,
+        seed: u64,
+    ) -> Result<Vec<image::RgbImage>, CropError> {
+        let key = (class_id.to_string(), n, seed);
+        if let Some(c) = self.memo.borrow().get(&key) {
+            return Ok(c.clone());
+        }
+        let c = self.inner.crops(class_id, n, seed)?;
+        self.memo.borrow_mut().insert(key, c.clone());
+        Ok(c)
+    }
+}
+
+/// The seed of a class's crops: it depends on the run seed and the class id only, not on the
+/// order of the classes.
+pub(crate) fn crop_seed(seed: u64, class_id: &str, stream: u64) -> u64 {
+    sub_seed(seed ^ fnv1a(class_id.as_bytes()), stream)
+}
+
+/// `n` crops of `class_id` from `crops`; a source that fails or returns another count is an
+/// error naming the class.
+pub(crate) fn fetch_crops(
+    crops: &dyn CropSource,
+    class_id: &str,
+    n: usize,
+    seed: u64,
+) -> Result<Vec<image::RgbImage>, ModelError> {
+    let imgs = crops
+        .crops(class_id, n, seed)
+        .map_err(|source| ModelError::Crops {
+            class_id: class_id.to_string(),
+            source,
+        })?;
+    if imgs.len() != n {
+        return Err(ModelError::Crops {
+            class_id: class_id.to_string(),
+            source: format!("asked for {n} crops, got {}", imgs.len()).into(),
+        });
+    }
+    Ok(imgs)
 }

@@ -10,10 +10,10 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::crops::{crop_seed, fetch_crops};
 use super::data::{choose, shuffle, sub_seed};
 use super::inference::dot;
 use super::split::{VerbTwin, content_tokens, shared_tokens, verb_twins};
-use super::training::{crop_seed, fetch_crops};
 use super::{ClassRecord, CropSource, EmbeddingModel, ModelError};
 use crate::lang::{TemplateKind, TemplateRole, render_command, templates};
 

@@ -7,8 +7,8 @@ use burn::prelude::*;
 use image::RgbImage;
 
 use super::error::{read_json, write_json};
+use super::files;
 use super::model::l2_normalize;
-use super::training::files;
 use super::{ModelConfig, ModelError, RetrievalModel, image_to_chw};
 use crate::lang::{PAD_ID, Vocab};
 

@@ -9,6 +9,7 @@ mod crops;
 mod data;
 mod error;
 mod eval;
+mod files;
 mod inference;
 #[allow(clippy::module_inception)]
 mod model;

@@ -3,28 +3,27 @@
 //! classes; the `test` classes are never touched here), and the files a trained model
 //! directory holds.
 
-use std::cell::RefCell;
-use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use burn::nn::loss::CosineEmbeddingLossConfig;
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::nn::loss::{CosineEmbeddingLoss, CosineEmbeddingLossConfig};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::crops::{CropError, fnv1a};
+use super::crops::{MemoCrops, crop_seed, fetch_crops};
 use super::data::sub_seed;
 use super::error::write_json;
 use super::eval::{EvalConfig, EvalSplit, evaluate};
+use super::files;
 use super::inference::{EmbeddingModel, encode_tokens, images_tensor, training_device};
 use super::{
-    ClassRecord, CropRenderConfig, CropSource, DataConfig, ModelConfig, ModelError, Split,
-    SplitFractions, TrainingData, apply_colour_matrix, colour_jitter_matrix, held_out_tokens,
-    image_to_chw,
+    ClassRecord, CropRenderConfig, CropSource, DataConfig, ModelConfig, ModelError, Pair,
+    RetrievalModel, Split, SplitFractions, TrainingData, apply_colour_matrix, colour_jitter_matrix,
+    held_out_tokens, image_to_chw,
 };
 use crate::lang::UNK_ID;
 
@@ -371,91 +370,11 @@ pub struct TrainSummary {
     pub out_dir: PathBuf,
 }
 
-/// Wraps a crop source and keeps every answer in memory (crops asked for again, such as the
-/// held-out crops evaluated after every epoch, are not fetched again).
-pub(crate) struct MemoCrops<'a> {
-    inner: &'a dyn CropSource,
-    memo: RefCell<HashMap<(String, usize, u64), Vec<image::RgbImage>>>,
-}
-
-impl<'a> MemoCrops<'a> {
-    pub(crate) fn new(inner: &'a dyn CropSource) -> Self {
-        Self {
-            inner,
-            memo: RefCell::new(HashMap::new()),
-        }
-    }
-}
-
-impl CropSource for MemoCrops<'_> {
-    fn crops(
-        &self,
-        class_id: &str,
-        n: usize,
-        seed: u64,
-    ) -> Result<Vec<image::RgbImage>, CropError> {
-        let key = (class_id.to_string(), n, seed);
-        if let Some(c) = self.memo.borrow().get(&key) {
-            return Ok(c.clone());
-        }
-        let c = self.inner.crops(class_id, n, seed)?;
-        self.memo.borrow_mut().insert(key, c.clone());
-        Ok(c)
-    }
-}
-
-/// The seed of a class's crops: it depends on the run seed and the class id only, not on the
-/// order of the classes.
-pub(crate) fn crop_seed(seed: u64, class_id: &str, stream: u64) -> u64 {
-    sub_seed(seed ^ fnv1a(class_id.as_bytes()), stream)
-}
-
-/// `n` crops of `class_id` from `crops`; a source that fails or returns another count is an
-/// error naming the class.
-pub(crate) fn fetch_crops(
-    crops: &dyn CropSource,
-    class_id: &str,
-    n: usize,
-    seed: u64,
-) -> Result<Vec<image::RgbImage>, ModelError> {
-    let imgs = crops
-        .crops(class_id, n, seed)
-        .map_err(|source| ModelError::Crops {
-            class_id: class_id.to_string(),
-            source,
-        })?;
-    if imgs.len() != n {
-        return Err(ModelError::Crops {
-            class_id: class_id.to_string(),
-            source: format!("asked for {n} crops, got {}", imgs.len()).into(),
-        });
-    }
-    Ok(imgs)
-}
-
-/// Names of the files in a model directory.
-pub(crate) mod files {
-    /// The weights (burnpack).
-    pub const WEIGHTS: &str = "model.bpk";
-    /// The model's [`super::ModelConfig`].
-    pub const MODEL_CONFIG: &str = "model.json";
-    /// The vocabulary.
-    pub const VOCAB: &str = "vocab.json";
-    /// The resolved training config.
-    pub const TRAIN_CONFIG: &str = "config.json";
-    /// The class split.
-    pub const SPLIT: &str = "split.json";
-    /// Per-epoch metrics, one JSON object a line.
-    pub const METRICS: &str = "metrics.jsonl";
-    /// The [`super::TrainSummary`].
-    pub const SUMMARY: &str = "summary.json";
-}
-
 /// Trains the retrieval model on the `train` side of `split` over `classes` with crops from
-/// `crops`, validating on its `val` side after every epoch, and writes to `out_dir`: `model.bpk` (weights), `model.json` (model config),
-/// `vocab.json`, `config.json` (resolved training config), `split.json`, `metrics.jsonl` (one
-/// line an epoch) and `summary.json`. The same config and seed give the same model on the CPU
-/// backend.
+/// `crops`, validating on its `val` side after every epoch, and writes to `out_dir`:
+/// `model.bpk` (weights), `model.json` (model config), `vocab.json`, `config.json` (resolved
+/// training config), `split.json`, `metrics.jsonl` (one line an epoch) and `summary.json`. The
+/// same config and seed give the same model on the CPU backend.
 pub fn train(
     config: &TrainConfig,
     classes: &[ClassRecord],
@@ -465,244 +384,401 @@ pub fn train(
     mut progress: impl FnMut(Progress),
 ) -> Result<TrainSummary, ModelError> {
     config.validate()?;
-    let mut split = split.clone();
-    if let Some(k) = config.max_train_classes {
-        split = split.with_train_subset(k, config.split_seed.unwrap_or(config.seed));
-    }
-    let train_classes = Split::select(&split.train, classes)?;
-    let val_classes = Split::select(&split.val, classes)?;
-    let held_out = Split::select(&split.held_out(), classes)?;
-    let data = TrainingData::new(train_classes, &held_out_tokens(&held_out), &config.data)?;
-    let mut resolved = config.clone();
-    resolved.model.vocab_size = data.vocab.len();
-    resolved.model.validate()?;
-    let size = resolved.model.image.image_size as u32;
-
-    std::fs::create_dir_all(out_dir).map_err(|e| ModelError::io(out_dir, e))?;
-    write_json(&out_dir.join(files::TRAIN_CONFIG), &resolved)?;
-    split.save(&out_dir.join(files::SPLIT))?;
-    data.vocab.save(&out_dir.join(files::VOCAB))?;
+    let run = RunSetup::new(config, classes, split)?;
+    run.write_files(out_dir)?;
     let metrics_path = out_dir.join(files::METRICS);
     let mut metrics =
         std::fs::File::create(&metrics_path).map_err(|e| ModelError::io(&metrics_path, e))?;
-
-    // All training crops, kept in memory as CHW vectors; they go through the (trained) image
-    // encoder at every step.
-    let n_crops = config.data.crops_per_class;
-    let mut pixels: Vec<Vec<Vec<f32>>> = Vec::with_capacity(data.classes.len());
-    let mut flipped: Vec<Vec<Vec<f32>>> = Vec::new();
-    for (k, c) in data.classes.iter().enumerate() {
-        progress(Progress::Crops {
-            done: k,
-            total: data.classes.len(),
-        });
-        let imgs = fetch_crops(crops, &c.id, n_crops, crop_seed(config.seed, &c.id, 1))?;
-        pixels.push(imgs.iter().map(|im| image_to_chw(im, size)).collect());
-        if config.data.flip {
-            flipped.push(
-                imgs.iter()
-                    .map(|im| image_to_chw(&image::imageops::flip_horizontal(im), size))
-                    .collect(),
-            );
-        }
-    }
-    progress(Progress::Crops {
-        done: data.classes.len(),
-        total: data.classes.len(),
-    });
+    let pixels = CropPixels::load(config, &run, crops, &mut progress)?;
     let eval_crops = MemoCrops::new(crops);
-    let eval_config = EvalConfig::new()
-        .with_runs(config.eval_runs)
-        .with_seed(sub_seed(config.seed, 3))
-        .with_examples(0);
-
-    let device = training_device();
-    let mut model = resolved
-        .model
-        .init_seeded(&device, sub_seed(config.seed, 2));
-    let mut optim = AdamConfig::new().init();
-    let loss_fn = CosineEmbeddingLossConfig::new()
-        .with_margin(config.margin)
-        .init();
-
-    // Steps of the whole run, for the learning-rate schedule: every epoch has as many pairs.
-    let steps_per_epoch = data
-        .pairs(sub_seed(config.seed, 1001))
-        .chunks(config.batch_size)
-        .filter(|b| b.len() >= 2)
-        .count();
-    let planned_steps = config
-        .max_steps
-        .map_or(steps_per_epoch * config.epochs, |m| {
-            m.min(steps_per_epoch * config.epochs)
-        });
-    let jitter = config.data.hue_jitter_deg > 0.0 || config.data.saturation_jitter > 0.0;
-    let mut total_steps = 0usize;
-    let mut first_loss = f64::NAN;
-    let mut last: Option<EpochMetrics> = None;
-    let mut train_seconds = 0.0;
-    let mut train_samples = 0usize;
-    let mut train_pairs = 0usize;
-    let mut epochs_run = 0;
-    'epochs: for epoch in 1..=config.epochs {
+    let mut trainer = Trainer::new(config, &run);
+    let mut model = trainer.init_model();
+    let mut totals = Totals::default();
+    for epoch in 1..=config.epochs {
         let t0 = Instant::now();
-        let pairs = data.pairs(sub_seed(config.seed, 1000 + epoch as u64));
-        train_pairs = pairs.len();
-        let mut dropout_rng = ChaCha8Rng::seed_from_u64(sub_seed(config.seed, 2000 + epoch as u64));
-        let batches: Vec<_> = pairs
-            .chunks(config.batch_size)
-            .filter(|b| b.len() >= 2)
-            .collect();
-        let steps = batches.len();
-        let (mut loss_sum, mut done_steps, mut done_pairs) = (0.0, 0usize, 0usize);
-        for (s, batch) in batches.iter().enumerate() {
-            if config.max_steps.is_some_and(|m| total_steps >= m) {
-                break;
-            }
-            let seqs: Vec<Vec<usize>> = batch
-                .iter()
-                .map(|p| {
-                    let mut ids = data.vocab.encode(&p.command);
-                    if config.data.word_dropout > 0.0 {
-                        for id in ids.iter_mut() {
-                            if dropout_rng.random_bool(config.data.word_dropout) {
-                                *id = UNK_ID;
-                            }
-                        }
-                    }
-                    ids
-                })
-                .collect();
-            let (tokens, last_mask) = encode_tokens(&seqs, &device);
-            let mut jittered: Vec<Vec<f32>> = Vec::new();
-            let imgs: Vec<&[f32]> = batch
-                .iter()
-                .map(|p| {
-                    if config.data.flip && dropout_rng.random_bool(0.5) {
-                        flipped[p.class][p.crop].as_slice()
-                    } else {
-                        pixels[p.class][p.crop].as_slice()
-                    }
-                })
-                .collect();
-            if jitter {
-                let (hue, sat) = (config.data.hue_jitter_deg, config.data.saturation_jitter);
-                for img in &imgs {
-                    let h = dropout_rng.random_range(-hue..=hue).to_radians();
-                    let s = dropout_rng.random_range(1.0 - sat..=1.0 + sat);
-                    let mut v = img.to_vec();
-                    apply_colour_matrix(&mut v, &colour_jitter_matrix(h, s));
-                    jittered.push(v);
-                }
-            }
-            let imgs: Vec<&[f32]> = if jitter {
-                jittered.iter().map(Vec::as_slice).collect()
-            } else {
-                imgs
-            };
-            let images = images_tensor(&imgs, size as usize, &device);
-            let targets: Vec<i64> = batch.iter().map(|p| p.target).collect();
-            let targets =
-                Tensor::<1, Int>::from_data(TensorData::new(targets, [batch.len()]), &device);
-            let t = model.text.forward(tokens, last_mask);
-            let i = model.image.forward(images);
-            let mut loss = loss_fn.forward(t.clone(), i.clone(), targets);
-            if config.contrastive_weight > 0.0 {
-                let (allowed, positive) = contrastive_masks(batch, &data.classes, &device);
-                let c = contrastive_loss(t, i, allowed, positive, config.contrastive_temperature);
-                loss = loss + c.mul_scalar(config.contrastive_weight);
-            }
-            let loss_value = f64::from(loss.clone().into_scalar::<f32>());
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            let lr = config
-                .lr_schedule
-                .rate(config.learning_rate, total_steps, planned_steps);
-            model = optim.step(lr, model, grads);
-            loss_sum += loss_value;
-            done_steps += 1;
-            done_pairs += batch.len();
-            total_steps += 1;
-            progress(Progress::Step {
-                epoch,
-                step: s + 1,
-                steps,
-                loss: loss_value,
-            });
+        let pass;
+        (model, pass) = trainer.epoch(model, epoch, &pixels, &mut totals, &mut progress);
+        totals.train_pairs = pass.pairs_in_epoch;
+        if pass.steps == 0 {
+            break;
         }
         let train_s = t0.elapsed().as_secs_f64();
-        if done_steps == 0 {
-            break 'epochs;
-        }
-        epochs_run = epoch;
-        train_seconds += train_s;
-        train_samples += done_pairs;
-        let mean_loss = loss_sum / done_steps as f64;
-        if epoch == 1 {
-            first_loss = mean_loss;
-        }
-        let (mut val_top1, mut val_top2, mut val_tasks) = (None, None, 0);
-        if config.eval_runs > 0 && !val_classes.is_empty() {
-            let scorer = EmbeddingModel::from_parts(
-                model.valid(),
-                data.vocab.clone(),
-                resolved.model.clone(),
-            );
-            // Too few validation classes for 5-candidate tasks is not a training error: the
-            // epoch is then reported without validation accuracy.
-            match evaluate(
-                &scorer,
-                EvalSplit::Unseen,
-                &val_classes,
-                &data.classes,
-                &eval_crops,
-                &eval_config,
-            ) {
-                Ok(r) if r.tasks > 0 => {
-                    val_top1 = Some(r.top1);
-                    val_top2 = Some(r.top2);
-                    val_tasks = r.tasks;
-                }
-                Ok(_) | Err(ModelError::Data { .. }) => {}
-                Err(e) => return Err(e),
-            }
-        }
+        totals.add_epoch(epoch, &pass, train_s);
+        let val = trainer.validate(&model, &eval_crops)?;
         let m = EpochMetrics {
             epoch,
-            loss: mean_loss,
-            steps: done_steps,
-            pairs: done_pairs,
-            samples_per_s: done_pairs as f64 / train_s.max(1e-9),
-            val_top1,
-            val_top2,
-            val_tasks,
+            loss: pass.mean_loss(),
+            steps: pass.steps,
+            pairs: pass.pairs,
+            samples_per_s: pass.pairs as f64 / train_s.max(1e-9),
+            val_top1: val.map(|v| v.0),
+            val_top2: val.map(|v| v.1),
+            val_tasks: val.map_or(0, |v| v.2),
             seconds: t0.elapsed().as_secs_f64(),
         };
         let line = serde_json::to_string(&m).map_err(|e| ModelError::json(&metrics_path, &e))?;
         writeln!(metrics, "{line}").map_err(|e| ModelError::io(&metrics_path, e))?;
         progress(Progress::Epoch(m.clone()));
-        last = Some(m);
+        totals.last = Some(m);
     }
-
-    let scorer =
-        EmbeddingModel::from_parts(model.valid(), data.vocab.clone(), resolved.model.clone());
-    scorer.save(out_dir)?;
-    let summary = TrainSummary {
-        epochs: epochs_run,
-        steps: total_steps,
-        train_pairs,
-        final_loss: last.as_ref().map_or(f64::NAN, |m| m.loss),
-        first_loss,
-        val_top1: last.as_ref().and_then(|m| m.val_top1),
-        val_top2: last.as_ref().and_then(|m| m.val_top2),
-        samples_per_s: train_samples as f64 / f64::max(train_seconds, 1e-9),
-        train_classes: split.train.len(),
-        val_classes: split.val.len(),
-        test_classes: split.test.len(),
-        vocab_size: data.vocab.len(),
-        out_dir: out_dir.to_path_buf(),
-    };
+    trainer.scorer(&model).save(out_dir)?;
+    let summary = totals.summary(&run, out_dir);
     write_json(&out_dir.join(files::SUMMARY), &summary)?;
     Ok(summary)
+}
+
+/// What a run trains on: the split (after any training-class subset), its validation classes,
+/// the training data and the resolved config.
+struct RunSetup<'c> {
+    config: &'c TrainConfig,
+    split: Split,
+    val_classes: Vec<ClassRecord>,
+    data: TrainingData,
+    resolved: TrainConfig,
+}
+
+impl<'c> RunSetup<'c> {
+    fn new(
+        config: &'c TrainConfig,
+        classes: &[ClassRecord],
+        split: &Split,
+    ) -> Result<Self, ModelError> {
+        let mut split = split.clone();
+        if let Some(k) = config.max_train_classes {
+            split = split.with_train_subset(k, config.split_seed.unwrap_or(config.seed));
+        }
+        let train_classes = Split::select(&split.train, classes)?;
+        let val_classes = Split::select(&split.val, classes)?;
+        let held_out = Split::select(&split.held_out(), classes)?;
+        let data = TrainingData::new(train_classes, &held_out_tokens(&held_out), &config.data)?;
+        let mut resolved = config.clone();
+        resolved.model.vocab_size = data.vocab.len();
+        resolved.model.validate()?;
+        Ok(Self {
+            config,
+            split,
+            val_classes,
+            data,
+            resolved,
+        })
+    }
+
+    /// The image side the model takes, in pixels.
+    fn image_px(&self) -> u32 {
+        self.resolved.model.image.image_size as u32
+    }
+
+    /// Writes the resolved config, the split and the vocabulary to `out_dir`.
+    fn write_files(&self, out_dir: &Path) -> Result<(), ModelError> {
+        std::fs::create_dir_all(out_dir).map_err(|e| ModelError::io(out_dir, e))?;
+        write_json(&out_dir.join(files::TRAIN_CONFIG), &self.resolved)?;
+        self.split.save(&out_dir.join(files::SPLIT))?;
+        self.data.vocab.save(&out_dir.join(files::VOCAB))?;
+        Ok(())
+    }
+}
+
+/// All training crops, kept in memory as CHW vectors (and their mirror images when flipping is
+/// on); they go through the (trained) image encoder at every step.
+struct CropPixels {
+    pixels: Vec<Vec<Vec<f32>>>,
+    flipped: Vec<Vec<Vec<f32>>>,
+}
+
+impl CropPixels {
+    fn load(
+        config: &TrainConfig,
+        run: &RunSetup,
+        crops: &dyn CropSource,
+        progress: &mut impl FnMut(Progress),
+    ) -> Result<Self, ModelError> {
+        let (size, total) = (run.image_px(), run.data.classes.len());
+        let n_crops = config.data.crops_per_class;
+        let mut out = Self {
+            pixels: Vec::with_capacity(total),
+            flipped: Vec::new(),
+        };
+        for (k, c) in run.data.classes.iter().enumerate() {
+            progress(Progress::Crops { done: k, total });
+            let imgs = fetch_crops(crops, &c.id, n_crops, crop_seed(config.seed, &c.id, 1))?;
+            out.pixels
+                .push(imgs.iter().map(|im| image_to_chw(im, size)).collect());
+            if config.data.flip {
+                out.flipped.push(
+                    imgs.iter()
+                        .map(|im| image_to_chw(&image::imageops::flip_horizontal(im), size))
+                        .collect(),
+                );
+            }
+        }
+        progress(Progress::Crops { done: total, total });
+        Ok(out)
+    }
+}
+
+/// One epoch's pass over its pairs.
+struct EpochPass {
+    /// Pairs the epoch draws (every epoch draws as many).
+    pairs_in_epoch: usize,
+    steps: usize,
+    pairs: usize,
+    loss_sum: f64,
+}
+
+impl EpochPass {
+    fn mean_loss(&self) -> f64 {
+        self.loss_sum / self.steps as f64
+    }
+}
+
+/// Running totals over the epochs, for the summary.
+#[derive(Default)]
+struct Totals {
+    steps: usize,
+    epochs_run: usize,
+    first_loss: Option<f64>,
+    train_seconds: f64,
+    train_samples: usize,
+    train_pairs: usize,
+    last: Option<EpochMetrics>,
+}
+
+impl Totals {
+    fn add_epoch(&mut self, epoch: usize, pass: &EpochPass, train_s: f64) {
+        self.epochs_run = epoch;
+        self.train_seconds += train_s;
+        self.train_samples += pass.pairs;
+        self.first_loss.get_or_insert(pass.mean_loss());
+    }
+
+    fn summary(&self, run: &RunSetup, out_dir: &Path) -> TrainSummary {
+        let last = self.last.as_ref();
+        TrainSummary {
+            epochs: self.epochs_run,
+            steps: self.steps,
+            train_pairs: self.train_pairs,
+            final_loss: last.map_or(f64::NAN, |m| m.loss),
+            first_loss: self.first_loss.unwrap_or(f64::NAN),
+            val_top1: last.and_then(|m| m.val_top1),
+            val_top2: last.and_then(|m| m.val_top2),
+            samples_per_s: self.train_samples as f64 / f64::max(self.train_seconds, 1e-9),
+            train_classes: run.split.train.len(),
+            val_classes: run.split.val.len(),
+            test_classes: run.split.test.len(),
+            vocab_size: run.data.vocab.len(),
+            out_dir: out_dir.to_path_buf(),
+        }
+    }
+}
+
+/// The model, its optimiser and losses, and what a step needs.
+struct Trainer<'r, 'c> {
+    run: &'r RunSetup<'c>,
+    device: Device,
+    optim: ModuleOptimizer,
+    loss_fn: CosineEmbeddingLoss,
+    planned_steps: usize,
+    eval_config: EvalConfig,
+}
+
+impl<'r, 'c> Trainer<'r, 'c> {
+    fn new(config: &TrainConfig, run: &'r RunSetup<'c>) -> Self {
+        let device = training_device();
+        // Steps of the whole run, for the learning-rate schedule: every epoch has as many pairs.
+        let steps_per_epoch = run
+            .data
+            .pairs(sub_seed(config.seed, 1001))
+            .chunks(config.batch_size)
+            .filter(|b| b.len() >= 2)
+            .count();
+        let all_steps = steps_per_epoch * config.epochs;
+        Self {
+            run,
+            device,
+            optim: AdamConfig::new().init(),
+            loss_fn: CosineEmbeddingLossConfig::new()
+                .with_margin(config.margin)
+                .init(),
+            planned_steps: config.max_steps.map_or(all_steps, |m| m.min(all_steps)),
+            eval_config: EvalConfig::new()
+                .with_runs(config.eval_runs)
+                .with_seed(sub_seed(config.seed, 3))
+                .with_examples(0),
+        }
+    }
+
+    /// The model before training, from the run seed.
+    fn init_model(&self) -> RetrievalModel {
+        let seed = sub_seed(self.run.config.seed, 2);
+        self.run.resolved.model.init_seeded(&self.device, seed)
+    }
+
+    /// One epoch: the epoch's pairs in batches, one optimiser step a batch, until the epoch
+    /// ends or the run's `max_steps` is reached.
+    fn epoch(
+        &mut self,
+        mut model: RetrievalModel,
+        epoch: usize,
+        pixels: &CropPixels,
+        totals: &mut Totals,
+        progress: &mut impl FnMut(Progress),
+    ) -> (RetrievalModel, EpochPass) {
+        let config = self.run.config;
+        let pairs = self
+            .run
+            .data
+            .pairs(sub_seed(config.seed, 1000 + epoch as u64));
+        let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(config.seed, 2000 + epoch as u64));
+        let batches: Vec<_> = pairs
+            .chunks(config.batch_size)
+            .filter(|b| b.len() >= 2)
+            .collect();
+        let mut pass = EpochPass {
+            pairs_in_epoch: pairs.len(),
+            steps: 0,
+            pairs: 0,
+            loss_sum: 0.0,
+        };
+        for (s, batch) in batches.iter().enumerate() {
+            if config.max_steps.is_some_and(|m| totals.steps >= m) {
+                break;
+            }
+            let loss;
+            (model, loss) = self.step(model, batch, pixels, &mut rng, totals.steps);
+            pass.loss_sum += loss;
+            pass.steps += 1;
+            pass.pairs += batch.len();
+            totals.steps += 1;
+            progress(Progress::Step {
+                epoch,
+                step: s + 1,
+                steps: batches.len(),
+                loss,
+            });
+        }
+        (model, pass)
+    }
+
+    /// One optimiser step on `batch`; returns its loss.
+    fn step(
+        &mut self,
+        model: RetrievalModel,
+        batch: &[Pair],
+        pixels: &CropPixels,
+        rng: &mut ChaCha8Rng,
+        step: usize,
+    ) -> (RetrievalModel, f64) {
+        let config = self.run.config;
+        let (tokens, last_mask) = encode_tokens(&self.batch_tokens(batch, rng), &self.device);
+        let images = self.batch_images(batch, pixels, rng);
+        let targets: Vec<i64> = batch.iter().map(|p| p.target).collect();
+        let targets =
+            Tensor::<1, Int>::from_data(TensorData::new(targets, [batch.len()]), &self.device);
+        let t = model.text.forward(tokens, last_mask);
+        let i = model.image.forward(images);
+        let mut loss = self.loss_fn.forward(t.clone(), i.clone(), targets);
+        if config.contrastive_weight > 0.0 {
+            let (allowed, positive) =
+                contrastive_masks(batch, &self.run.data.classes, &self.device);
+            let c = contrastive_loss(t, i, allowed, positive, config.contrastive_temperature);
+            loss = loss + c.mul_scalar(config.contrastive_weight);
+        }
+        let loss_value = f64::from(loss.clone().into_scalar::<f32>());
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        let lr = config
+            .lr_schedule
+            .rate(config.learning_rate, step, self.planned_steps);
+        (self.optim.step(lr, model, grads), loss_value)
+    }
+
+    /// The batch's commands as token ids, each word replaced by `UNK` with the word-dropout
+    /// probability.
+    fn batch_tokens(&self, batch: &[Pair], rng: &mut ChaCha8Rng) -> Vec<Vec<usize>> {
+        let dropout = self.run.config.data.word_dropout;
+        batch
+            .iter()
+            .map(|p| {
+                let mut ids = self.run.data.vocab.encode(&p.command);
+                if dropout > 0.0 {
+                    for id in ids.iter_mut() {
+                        if rng.random_bool(dropout) {
+                            *id = UNK_ID;
+                        }
+                    }
+                }
+                ids
+            })
+            .collect()
+    }
+
+    /// The batch's crops (mirrored at random when flipping is on, colour-jittered when jitter
+    /// is on) as one image tensor.
+    fn batch_images(&self, batch: &[Pair], pixels: &CropPixels, rng: &mut ChaCha8Rng) -> Tensor<4> {
+        let data = &self.run.config.data;
+        let imgs: Vec<&[f32]> = batch
+            .iter()
+            .map(|p| {
+                if data.flip && rng.random_bool(0.5) {
+                    pixels.flipped[p.class][p.crop].as_slice()
+                } else {
+                    pixels.pixels[p.class][p.crop].as_slice()
+                }
+            })
+            .collect();
+        let size = self.run.image_px() as usize;
+        if data.hue_jitter_deg <= 0.0 && data.saturation_jitter <= 0.0 {
+            return images_tensor(&imgs, size, &self.device);
+        }
+        let (hue, sat) = (data.hue_jitter_deg, data.saturation_jitter);
+        let jittered: Vec<Vec<f32>> = imgs
+            .iter()
+            .map(|img| {
+                let h = rng.random_range(-hue..=hue).to_radians();
+                let s = rng.random_range(1.0 - sat..=1.0 + sat);
+                let mut v = img.to_vec();
+                apply_colour_matrix(&mut v, &colour_jitter_matrix(h, s));
+                v
+            })
+            .collect();
+        let imgs: Vec<&[f32]> = jittered.iter().map(Vec::as_slice).collect();
+        images_tensor(&imgs, size, &self.device)
+    }
+
+    /// The model as it stands, for scoring.
+    fn scorer(&self, model: &RetrievalModel) -> EmbeddingModel {
+        EmbeddingModel::from_parts(
+            model.valid(),
+            self.run.data.vocab.clone(),
+            self.run.resolved.model.clone(),
+        )
+    }
+
+    /// Top-1, top-2 and the task count on the validation classes, or `None` when validation is
+    /// off or there are too few validation classes for 5-candidate tasks (not a training
+    /// error: the epoch is then reported without validation accuracy).
+    fn validate(
+        &self,
+        model: &RetrievalModel,
+        crops: &MemoCrops,
+    ) -> Result<Option<(f64, f64, usize)>, ModelError> {
+        let run = self.run;
+        if run.config.eval_runs == 0 || run.val_classes.is_empty() {
+            return Ok(None);
+        }
+        let report = evaluate(
+            &self.scorer(model),
+            EvalSplit::Unseen,
+            &run.val_classes,
+            &run.data.classes,
+            crops,
+            &self.eval_config,
+        );
+        match report {
+            Ok(r) if r.tasks > 0 => Ok(Some((r.top1, r.top2, r.tasks))),
+            Ok(_) | Err(ModelError::Data { .. }) => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
 }
 
 /// Reads the resolved training config of a model directory. Fields added to the config since
