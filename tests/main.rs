@@ -14,6 +14,7 @@ mod render;
 mod render_scene;
 mod robot;
 mod scene;
+mod shape_family;
 mod sim;
 mod sim_assets;
 mod split;

@@ -22,7 +22,8 @@ pub use obj::load_obj;
 pub use objects::{
     ClassReport, ConvexPiece, FileIssue, KNOWN_SHAPES, MassProps, MassSpec, ObjectClass,
     ObjectError, ObjectInstance, ObjectLibrary, Part, PartMaterial, PartPose, Pattern, ScanUse,
-    Shape as PartShape, TRIANGLE_BUDGET, Variation, compound_mass_properties,
+    Shape as PartShape, ShapeFamily, ShapeKind, TRIANGLE_BUDGET, Variation,
+    compound_mass_properties,
 };
 pub use package::{PACKAGE_PATH_ENV, PackagePath};
 pub use stl::load_stl;

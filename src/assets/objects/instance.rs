@@ -96,8 +96,10 @@ impl ObjectClass {
             let i = ((pal_t * v.palette.len() as f64) as usize).min(v.palette.len() - 1);
             Some(v.palette[i])
         };
+        let parts = self.parts_for(seed)?;
         self.build(
             seed,
+            &parts,
             &Choice {
                 scale_xyz: sx.map(|x| x * s),
                 palette,
@@ -114,6 +116,7 @@ impl ObjectClass {
         }
         self.build(
             0,
+            &self.parts,
             &Choice {
                 scale_xyz: [1.0; 3],
                 palette: None,
@@ -122,15 +125,20 @@ impl ObjectClass {
         )
     }
 
-    fn build(&self, seed: u64, choice: &Choice) -> Result<ObjectInstance, ObjectError> {
+    fn build(
+        &self,
+        seed: u64,
+        parts: &[Part],
+        choice: &Choice,
+    ) -> Result<ObjectInstance, ObjectError> {
         let geo_err = |part: usize, message: String| ObjectError::Geometry {
             class: self.id.clone(),
             part,
             message,
         };
-        let mut visual = Vec::with_capacity(self.parts.len());
+        let mut visual = Vec::with_capacity(parts.len());
         let mut collision = Vec::new();
-        for (i, part) in self.parts.iter().enumerate() {
+        for (i, part) in parts.iter().enumerate() {
             let mesh = geometry::build_shape(&part.shape).map_err(|m| geo_err(i, m))?;
             let xf = PartTransform::new(part, choice.scale_xyz);
             visual.push(self.part_mesh(i, part, mesh, &xf, choice));
