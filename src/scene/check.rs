@@ -47,7 +47,18 @@ pub(crate) fn file_checks(s: &Scene, d: &mut Diags<'_>) {
     if s.name.trim().is_empty() {
         d.push("name", "is empty: expected a short scene name");
     }
-    // Table.
+    let table_ok = table_checks(s, d);
+    sim_checks(s, d);
+    camera_checks(s, d, table_ok);
+    // Robot: base and home angles need only be finite (checked generically); the home angles'
+    // count and limits are checked in check_scene.
+    placed_checks(s, d, table_ok);
+    sample_checks(s, d, table_ok);
+}
+
+/// The table's sizes and friction; whether its top is well defined (for the checks that
+/// place things on it).
+fn table_checks(s: &Scene, d: &mut Diags<'_>) -> bool {
     let t = &s.table;
     for i in 0..2 {
         d.positive(
@@ -86,17 +97,22 @@ pub(crate) fn file_checks(s: &Scene, d: &mut Diags<'_>) {
         (false, false),
         "a friction coefficient",
     );
-    let table_ok = finite(&t.center_xy_m)
+    finite(&t.center_xy_m)
         && finite(&t.size_xy_m)
         && t.top_height_m.is_finite()
-        && t.size_xy_m.iter().all(|v| *v > 0.0);
-    let (lo, hi) = t.top_rect();
-    let rect = format!(
+        && t.size_xy_m.iter().all(|v| *v > 0.0)
+}
+
+/// The table top as a message fragment.
+fn table_rect(s: &Scene) -> String {
+    let (lo, hi) = s.table.top_rect();
+    format!(
         "x in [{:.3}, {:.3}] and y in [{:.3}, {:.3}] (the table top)",
         lo[0], hi[0], lo[1], hi[1]
-    );
+    )
+}
 
-    // Sim.
+fn sim_checks(s: &Scene, d: &mut Diags<'_>) {
     d.range(
         "sim.dt_s",
         s.sim.dt_s,
@@ -113,8 +129,10 @@ pub(crate) fn file_checks(s: &Scene, d: &mut Diags<'_>) {
             ),
         );
     }
+}
 
-    // Cameras.
+/// Camera names, poses and intrinsics, and that each sees enough of the table top.
+fn camera_checks(s: &Scene, d: &mut Diags<'_>, table_ok: bool) {
     if s.cameras.is_empty() && d.list.iter().all(|x| !x.field.starts_with("cameras")) {
         d.push(
             "cameras",
@@ -162,41 +180,47 @@ pub(crate) fn file_checks(s: &Scene, d: &mut Diags<'_>) {
             && c.far_m > c.near_m
             && (16..=8192).contains(&c.width_px)
             && (16..=8192).contains(&c.height_px);
-        if !(table_ok && pose_ok && intr_ok) {
-            continue;
-        }
-        let n = TABLE_SAMPLES;
-        let mut seen = 0;
-        for a in 0..n {
-            for b in 0..n {
-                let x = lo[0] + (hi[0] - lo[0]) * a as f64 / (n - 1) as f64;
-                let y = lo[1] + (hi[1] - lo[1]) * b as f64 / (n - 1) as f64;
-                seen += usize::from(c.sees([x, y, t.top_height_m]));
-            }
-        }
-        if seen * 4 < n * n {
-            let centre = [t.center_xy_m[0], t.center_xy_m[1], t.top_height_m];
-            let where_centre = match c.project(centre) {
-                Some([u, v]) => format!("the table centre projects to pixel ({u:.0}, {v:.0})"),
-                None => "the table centre is behind the camera or beyond its clipping range".into(),
-            };
-            d.push(
-                &format!("cameras[{i}].{pose_field}"),
-                format!(
-                    "camera {:?} sees {seen} of {} sample points of the table top ({where_centre}, image {}x{}): expected at least a quarter of them inside the image",
-                    c.name,
-                    n * n,
-                    c.width_px,
-                    c.height_px
-                ),
-            );
+        if table_ok && pose_ok && intr_ok {
+            camera_sees_table(s, d, i, pose_field);
         }
     }
+}
 
-    // Robot: base and home angles need only be finite (checked generically); the home angles'
-    // count and limits are checked in check_scene.
+/// Camera `i` sees at least a quarter of a grid of points on the table top.
+fn camera_sees_table(s: &Scene, d: &mut Diags<'_>, i: usize, pose_field: &str) {
+    let (c, t) = (&s.cameras[i], &s.table);
+    let (lo, hi) = t.top_rect();
+    let n = TABLE_SAMPLES;
+    let mut seen = 0;
+    for a in 0..n {
+        for b in 0..n {
+            let x = lo[0] + (hi[0] - lo[0]) * a as f64 / (n - 1) as f64;
+            let y = lo[1] + (hi[1] - lo[1]) * b as f64 / (n - 1) as f64;
+            seen += usize::from(c.sees([x, y, t.top_height_m]));
+        }
+    }
+    if seen * 4 < n * n {
+        let centre = [t.center_xy_m[0], t.center_xy_m[1], t.top_height_m];
+        let where_centre = match c.project(centre) {
+            Some([u, v]) => format!("the table centre projects to pixel ({u:.0}, {v:.0})"),
+            None => "the table centre is behind the camera or beyond its clipping range".into(),
+        };
+        d.push(
+            &format!("cameras[{i}].{pose_field}"),
+            format!(
+                "camera {:?} sees {seen} of {} sample points of the table top ({where_centre}, image {}x{}): expected at least a quarter of them inside the image",
+                c.name,
+                n * n,
+                c.width_px,
+                c.height_px
+            ),
+        );
+    }
+}
 
-    // Objects.
+/// Explicit placements: a class, on the table top, at distinct positions.
+fn placed_checks(s: &Scene, d: &mut Diags<'_>, table_ok: bool) {
+    let (t, rect) = (&s.table, table_rect(s));
     for (i, p) in s.objects.placed.iter().enumerate() {
         if p.class.trim().is_empty() {
             d.push(
@@ -222,6 +246,12 @@ pub(crate) fn file_checks(s: &Scene, d: &mut Diags<'_>) {
             }
         }
     }
+}
+
+/// The sampled objects: spacing, a pool of distinct classes that can supply `count`, and a
+/// region inside the table top.
+fn sample_checks(s: &Scene, d: &mut Diags<'_>, table_ok: bool) {
+    let (t, rect) = (&s.table, table_rect(s));
     if let Some(sm) = &s.objects.sample {
         let (rmin, rmax) = (sm.region_min_xy_m, sm.region_max_xy_m);
         d.range(
