@@ -1,525 +1,20 @@
-//! URDF robots as plain data: [`load_robot`] parses a file with urdf-rs, resolves mesh paths
-//! and named materials, checks numbers and the kinematic tree, and returns a [`RobotModel`]
-//! in nalgebra `f64` types (metres, kilograms, radians).
-//!
-//! urdf-rs keeps only `<link>`, `<joint>` and `<material>` at robot level, so extension tags
-//! such as Drake's `<frame>`, `<drake:...>` attributes, `<gazebo>` and `<transmission>` are
-//! ignored, as are unknown link children like `<self_collision_checking>`.
+//! urdf-rs types to [`super::RobotModel`]: links, geometry, joints, the kinematic tree and
+//! mimic checks, and XML errors located by line.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
-use super::package::PackagePath;
-
-/// Why a URDF could not be loaded or used.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum UrdfError {
-    /// The file could not be read.
-    #[error("{}: cannot read: {source}", file.display())]
-    Io {
-        /// The URDF file.
-        file: PathBuf,
-        /// The operating system's error.
-        source: std::io::Error,
-    },
-    /// The XML is malformed or does not have the URDF structure.
-    #[error("{}: invalid URDF: {message}", at(file, *line, *column))]
-    Xml {
-        /// The URDF file.
-        file: PathBuf,
-        /// 1-based line, when the parser reported one.
-        line: Option<usize>,
-        /// Column, when the parser reported one.
-        column: Option<usize>,
-        /// The parser's message.
-        message: String,
-    },
-    /// A mesh named by a link does not exist.
-    #[error(
-        "{}: link `{link}`: mesh file `{filename}` not found (tried {})",
-        at(file, *line, None), list(tried)
-    )]
-    MissingMesh {
-        /// The URDF file.
-        file: PathBuf,
-        /// Line of the link, when found.
-        line: Option<usize>,
-        /// The link whose visual or collision names the mesh.
-        link: String,
-        /// The file name as written in the URDF.
-        filename: String,
-        /// The resolved paths that were tried.
-        tried: Vec<PathBuf>,
-    },
-    /// A `package://` URI names a package that no search directory holds.
-    #[error(
-        "unknown package `{package}` in `{uri}` (searched {}; add directories with \
-         HANDME_PACKAGE_PATH or the scene's package path)",
-        list(searched)
-    )]
-    UnknownPackage {
-        /// The URI as written.
-        uri: String,
-        /// The package name.
-        package: String,
-        /// The search directories.
-        searched: Vec<PathBuf>,
-    },
-    /// A resolved file name does not exist.
-    #[error("`{uri}` not found (tried {})", list(tried))]
-    FileNotFound {
-        /// The URI or path as written.
-        uri: String,
-        /// The resolved paths that were tried.
-        tried: Vec<PathBuf>,
-    },
-    /// Resolving a mesh's file name failed (for example an unknown package).
-    #[error("{}: link `{link}`: {source}", at(file, *line, None))]
-    MeshPath {
-        /// The URDF file.
-        file: PathBuf,
-        /// Line of the link, when found.
-        line: Option<usize>,
-        /// The link whose visual or collision names the mesh.
-        link: String,
-        /// The resolution error.
-        source: Box<UrdfError>,
-    },
-    /// The links and joints do not form one tree.
-    #[error("{}: not a kinematic tree: {reason}", at(file, *line, None))]
-    NotATree {
-        /// The URDF file.
-        file: PathBuf,
-        /// Line of the offending element, when found.
-        line: Option<usize>,
-        /// What is wrong (unknown link, cycle, several roots, duplicate name...).
-        reason: String,
-    },
-    /// A number is NaN or infinite, or out of its range (such as a negative mass).
-    #[error("{}: {element}: {field} = {value} is invalid, expected {expected}", at(file, *line, None))]
-    BadNumber {
-        /// The URDF file.
-        file: PathBuf,
-        /// Line of the link or joint, when found.
-        line: Option<usize>,
-        /// The element, such as "joint `j1` origin".
-        element: String,
-        /// The attribute or component, such as "xyz[2]".
-        field: String,
-        /// The offending value.
-        value: f64,
-        /// What was expected.
-        expected: &'static str,
-    },
-    /// A joint's lower position limit is above its upper limit.
-    #[error("{}: joint `{joint}`: limit lower = {lower} is above upper = {upper}", at(file, *line, None))]
-    BadLimit {
-        /// The URDF file.
-        file: PathBuf,
-        /// Line of the joint, when found.
-        line: Option<usize>,
-        /// The joint.
-        joint: String,
-        /// Lower limit.
-        lower: f64,
-        /// Upper limit.
-        upper: f64,
-    },
-    /// A joint type this project does not support (floating, planar, spherical).
-    #[error(
-        "{}: joint `{joint}`: type `{kind}` is not supported, expected fixed, revolute, \
-         continuous or prismatic",
-        at(file, *line, None)
-    )]
-    UnsupportedJoint {
-        /// The URDF file.
-        file: PathBuf,
-        /// Line of the joint, when found.
-        line: Option<usize>,
-        /// The joint.
-        joint: String,
-        /// Its type.
-        kind: String,
-    },
-    /// A `<mimic>` names a joint that does not exist, or mimic joints form a loop.
-    #[error("{}: joint `{joint}`: mimic joint `{mimic}` {problem}", file.display())]
-    BadMimic {
-        /// The URDF file.
-        file: PathBuf,
-        /// The mimicking joint.
-        joint: String,
-        /// The mimicked joint.
-        mimic: String,
-        /// What is wrong.
-        problem: &'static str,
-    },
-    /// A link name asked for does not exist in the model.
-    #[error("robot `{robot}` has no link `{link}`")]
-    UnknownLink {
-        /// The robot's name.
-        robot: String,
-        /// The link asked for.
-        link: String,
-    },
-    /// A joint name given (for example in joint positions) does not exist in the model.
-    #[error("robot `{robot}` has no joint `{joint}`")]
-    UnknownJoint {
-        /// The robot's name.
-        robot: String,
-        /// The joint given.
-        joint: String,
-    },
-    /// The tip link of a chain does not descend from its base link.
-    #[error("robot `{robot}`: link `{tip}` does not descend from link `{base}`")]
-    NotAChain {
-        /// The robot's name.
-        robot: String,
-        /// The chain's base link.
-        base: String,
-        /// The chain's tip link.
-        tip: String,
-    },
-    /// A chain passes through a mimic joint (chains treat every joint as independent).
-    #[error("chain `{base}` -> `{tip}` passes through mimic joint `{joint}`, which is unsupported")]
-    MimicInChain {
-        /// The chain's base link.
-        base: String,
-        /// The chain's tip link.
-        tip: String,
-        /// The mimic joint.
-        joint: String,
-    },
-    /// The number of joint positions differs from the chain's degrees of freedom.
-    #[error("chain `{base}` -> `{tip}` has {expected} joints, got {got} joint positions")]
-    DofMismatch {
-        /// The chain's base link.
-        base: String,
-        /// The chain's tip link.
-        tip: String,
-        /// The chain's degrees of freedom.
-        expected: usize,
-        /// The number of positions given.
-        got: usize,
-    },
-    /// A joint position is NaN or infinite.
-    #[error("joint `{joint}`: position {value} is not finite")]
-    NonFinitePosition {
-        /// The joint.
-        joint: String,
-        /// The value given.
-        value: f64,
-    },
-}
-
-impl UrdfError {
-    /// The URDF file, 1-based line and column the error points at, as far as known (for
-    /// `handme validate`'s `errors[] {file,line,column,message}`).
-    pub fn location(&self) -> (Option<&Path>, Option<usize>, Option<usize>) {
-        match self {
-            UrdfError::Io { file, .. } => (Some(file), None, None),
-            UrdfError::Xml {
-                file, line, column, ..
-            } => (Some(file), *line, *column),
-            UrdfError::MissingMesh { file, line, .. }
-            | UrdfError::MeshPath { file, line, .. }
-            | UrdfError::NotATree { file, line, .. }
-            | UrdfError::BadNumber { file, line, .. }
-            | UrdfError::BadLimit { file, line, .. }
-            | UrdfError::UnsupportedJoint { file, line, .. } => (Some(file), *line, None),
-            UrdfError::BadMimic { file, .. } => (Some(file), None, None),
-            _ => (None, None, None),
-        }
-    }
-}
-
-/// `file:line:column` as far as known.
-fn at(file: &Path, line: Option<usize>, column: Option<usize>) -> String {
-    let mut s = file.display().to_string();
-    if let Some(l) = line {
-        let _ = write!(s, ":{l}");
-        if let Some(c) = column {
-            let _ = write!(s, ":{c}");
-        }
-    }
-    s
-}
-
-/// Paths as a comma-separated list, or "nothing".
-fn list(paths: &[PathBuf]) -> String {
-    if paths.is_empty() {
-        return "no directories".into();
-    }
-    paths
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// Mass properties of a link.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Inertial {
-    /// Mass in kilograms (0 for massless frames such as `base`).
-    pub mass_kg: f64,
-    /// Pose of the centre-of-mass frame in the link frame.
-    pub link_from_com: Isometry3<f64>,
-    /// Inertia tensor about the centre of mass, in the centre-of-mass frame (kg m²).
-    pub inertia_kg_m2: Matrix3<f64>,
-}
-
-/// The primitive or mesh geometry of a visual or collision element.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Geometry {
-    /// A box centred on its frame.
-    Box {
-        /// Full edge lengths along x, y, z.
-        size_m: Vector3<f64>,
-    },
-    /// A cylinder along z centred on its frame.
-    Cylinder {
-        /// Radius.
-        radius_m: f64,
-        /// Full length along z.
-        length_m: f64,
-    },
-    /// A capsule along z centred on its frame (URDF 1.2 / Drake extension).
-    Capsule {
-        /// Radius.
-        radius_m: f64,
-        /// Length of the cylindrical part along z.
-        length_m: f64,
-    },
-    /// A sphere centred on its frame.
-    Sphere {
-        /// Radius.
-        radius_m: f64,
-    },
-    /// A mesh file.
-    Mesh {
-        /// The resolved path (checked to exist when loaded).
-        path: PathBuf,
-        /// Scale along x, y, z.
-        scale: Vector3<f64>,
-    },
-}
-
-/// One visual or collision element of a link.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Shape {
-    /// The element's `name` attribute (finger pads are `<collision name="pad">`).
-    pub name: Option<String>,
-    /// Pose of the geometry in the link frame.
-    pub link_from_shape: Isometry3<f64>,
-    /// The geometry.
-    pub geometry: Geometry,
-    /// Linear RGBA colour (visuals with a material colour; named materials resolved).
-    pub color_rgba: Option<[f32; 4]>,
-}
-
-/// A rigid body of the robot.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Link {
-    /// Unique link name.
-    pub name: String,
-    /// Mass properties.
-    pub inertial: Inertial,
-    /// What is drawn.
-    pub visuals: Vec<Shape>,
-    /// What collides.
-    pub collisions: Vec<Shape>,
-}
-
-/// The supported joint types.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum JointKind {
-    /// Rigid connection.
-    Fixed,
-    /// Rotation about the axis within limits.
-    Revolute,
-    /// Unlimited rotation about the axis.
-    Continuous,
-    /// Translation along the axis.
-    Prismatic,
-}
-
-/// Position, velocity and effort limits of a joint (rad or m; rad/s or m/s; N m or N).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct JointLimit {
-    /// Lowest position (may be `-inf` for continuous joints).
-    pub lower: f64,
-    /// Highest position (may be `inf` for continuous joints).
-    pub upper: f64,
-    /// Maximum speed.
-    pub velocity: f64,
-    /// Maximum torque or force.
-    pub effort: f64,
-}
-
-/// `position = multiplier * position(joint) + offset`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Mimic {
-    /// The joint that is followed.
-    pub joint: String,
-    /// Gain (1 when omitted).
-    pub multiplier: f64,
-    /// Offset in rad or m (0 when omitted).
-    pub offset: f64,
-}
-
-/// A joint between two links.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Joint {
-    /// Unique joint name.
-    pub name: String,
-    /// The type.
-    pub kind: JointKind,
-    /// Parent link name.
-    pub parent: String,
-    /// Child link name (its frame is the joint frame moved by the joint position).
-    pub child: String,
-    /// Pose of the joint frame in the parent link frame (the URDF `<origin>`).
-    pub parent_from_joint: Isometry3<f64>,
-    /// Unit axis in the joint frame.
-    pub axis: Unit<Vector3<f64>>,
-    /// Limits, when the URDF gives a `<limit>` element (never for fixed joints).
-    pub limit: Option<JointLimit>,
-    /// Mimic relation, when the joint follows another.
-    pub mimic: Option<Mimic>,
-}
-
-impl Joint {
-    /// Pose of the child link in the joint frame at position `q` (rad or m).
-    pub fn joint_from_child(&self, q: f64) -> Isometry3<f64> {
-        match self.kind {
-            JointKind::Fixed => Isometry3::identity(),
-            JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
-                Translation3::identity(),
-                UnitQuaternion::from_axis_angle(&self.axis, q),
-            ),
-            JointKind::Prismatic => Isometry3::from_parts(
-                Translation3::from(self.axis.into_inner() * q),
-                UnitQuaternion::identity(),
-            ),
-        }
-    }
-
-    /// Pose of the child link in the parent link frame at position `q`.
-    pub fn parent_from_child(&self, q: f64) -> Isometry3<f64> {
-        self.parent_from_joint * self.joint_from_child(q)
-    }
-}
-
-/// A robot loaded from a URDF file.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RobotModel {
-    /// The `<robot name>`.
-    pub name: String,
-    /// The file it was loaded from.
-    pub source: PathBuf,
-    /// Links in file order.
-    pub links: Vec<Link>,
-    /// Joints in file order.
-    pub joints: Vec<Joint>,
-}
-
-impl RobotModel {
-    /// The link called `name`.
-    pub fn link(&self, name: &str) -> Option<&Link> {
-        self.links.iter().find(|l| l.name == name)
-    }
-
-    /// The joint called `name`.
-    pub fn joint(&self, name: &str) -> Option<&Joint> {
-        self.joints.iter().find(|j| j.name == name)
-    }
-
-    /// The link that is no joint's child (a loaded model has exactly one).
-    pub fn root_link(&self) -> Option<&Link> {
-        self.links
-            .iter()
-            .find(|l| !self.joints.iter().any(|j| j.child == l.name))
-    }
-
-    /// Every non-fixed joint (mimic joints included), in file order.
-    pub fn movable_joints(&self) -> Vec<&Joint> {
-        self.joints
-            .iter()
-            .filter(|j| j.kind != JointKind::Fixed)
-            .collect()
-    }
-
-    /// The joint whose child is `link` (none for the root).
-    pub fn parent_joint(&self, link: &str) -> Option<&Joint> {
-        self.joints.iter().find(|j| j.child == link)
-    }
-
-    /// The joints whose parent is `link`, in file order.
-    pub fn child_joints(&self, link: &str) -> Vec<&Joint> {
-        self.joints.iter().filter(|j| j.parent == link).collect()
-    }
-
-    /// The sum of all link masses (kg).
-    pub fn total_mass_kg(&self) -> f64 {
-        self.links.iter().map(|l| l.inertial.mass_kg).sum()
-    }
-}
-
-/// Loads the URDF at `path`, resolving `package://` URIs with `packages` and relative mesh
-/// names against the URDF's folder.
-pub fn load_robot(path: &Path, packages: &PackagePath) -> Result<RobotModel, UrdfError> {
-    let text = std::fs::read_to_string(path).map_err(|source| UrdfError::Io {
-        file: path.to_path_buf(),
-        source,
-    })?;
-    let base_dir = path.parent().unwrap_or(Path::new("."));
-    parse_robot(&text, path, base_dir, packages)
-}
-
-/// Parses URDF text as if it came from `file` (used in messages), resolving relative mesh
-/// names against `base_dir`.
-pub fn parse_robot(
-    text: &str,
-    file: &Path,
-    base_dir: &Path,
-    packages: &PackagePath,
-) -> Result<RobotModel, UrdfError> {
-    let robot =
-        urdf_rs::read_from_string(text).map_err(|e| xml_error(file, text, &e.to_string()))?;
-    let cx = Ctx { file, text };
-
-    let materials: BTreeMap<&str, [f32; 4]> = robot
-        .materials
-        .iter()
-        .filter_map(|m| m.color.as_ref().map(|c| (m.name.as_str(), rgba(&c.rgba))))
-        .collect();
-
-    let mut links = Vec::with_capacity(robot.links.len());
-    for l in &robot.links {
-        links.push(convert_link(&cx, l, &materials, base_dir, packages)?);
-    }
-    let mut joints = Vec::with_capacity(robot.joints.len());
-    for j in &robot.joints {
-        joints.push(convert_joint(&cx, j)?);
-    }
-    let model = RobotModel {
-        name: robot.name.clone(),
-        source: file.to_path_buf(),
-        links,
-        joints,
-    };
-    check_tree(&cx, &model)?;
-    check_mimics(&cx, &model)?;
-    Ok(model)
-}
+use super::super::package::PackagePath;
+use super::{
+    Geometry, Inertial, Joint, JointKind, JointLimit, Link, Mimic, RobotModel, Shape, UrdfError,
+};
 
 /// The file and its text, for messages with line numbers.
-struct Ctx<'a> {
-    file: &'a Path,
-    text: &'a str,
+pub(super) struct Ctx<'a> {
+    pub(super) file: &'a Path,
+    pub(super) text: &'a str,
 }
 
 impl Ctx<'_> {
@@ -618,7 +113,7 @@ impl Ctx<'_> {
     }
 }
 
-fn xml_error(file: &Path, text: &str, message: &str) -> UrdfError {
+pub(super) fn xml_error(file: &Path, text: &str, message: &str) -> UrdfError {
     // RustyXML reports "Parse error; Line: N, Column: M, Reason: ...".
     let number_after = |key: &str| -> Option<usize> {
         let i = message.find(key)? + key.len();
@@ -702,11 +197,11 @@ fn find_bad_nesting(text: &str) -> Option<(usize, String)> {
     })
 }
 
-fn rgba(v: &urdf_rs::Vec4) -> [f32; 4] {
+pub(super) fn rgba(v: &urdf_rs::Vec4) -> [f32; 4] {
     [v[0] as f32, v[1] as f32, v[2] as f32, v[3] as f32]
 }
 
-fn convert_link(
+pub(super) fn convert_link(
     cx: &Ctx<'_>,
     l: &urdf_rs::Link,
     materials: &BTreeMap<&str, [f32; 4]>,
@@ -839,7 +334,7 @@ fn convert_geometry(
     })
 }
 
-fn convert_joint(cx: &Ctx<'_>, j: &urdf_rs::Joint) -> Result<Joint, UrdfError> {
+pub(super) fn convert_joint(cx: &Ctx<'_>, j: &urdf_rs::Joint) -> Result<Joint, UrdfError> {
     let name = j.name.as_str();
     let element = format!("joint `{name}`");
     let kind = match j.joint_type {
@@ -956,7 +451,7 @@ fn convert_joint(cx: &Ctx<'_>, j: &urdf_rs::Joint) -> Result<Joint, UrdfError> {
     })
 }
 
-fn check_tree(cx: &Ctx<'_>, model: &RobotModel) -> Result<(), UrdfError> {
+pub(super) fn check_tree(cx: &Ctx<'_>, model: &RobotModel) -> Result<(), UrdfError> {
     let tree_err = |tag: &str, name: &str, reason: String| UrdfError::NotATree {
         file: cx.file.to_path_buf(),
         line: cx.line_of(tag, name),
@@ -1039,7 +534,7 @@ fn check_tree(cx: &Ctx<'_>, model: &RobotModel) -> Result<(), UrdfError> {
     Ok(())
 }
 
-fn check_mimics(cx: &Ctx<'_>, model: &RobotModel) -> Result<(), UrdfError> {
+pub(super) fn check_mimics(cx: &Ctx<'_>, model: &RobotModel) -> Result<(), UrdfError> {
     for j in &model.joints {
         let Some(m) = &j.mimic else { continue };
         let err = |problem| UrdfError::BadMimic {
