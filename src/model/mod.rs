@@ -16,6 +16,7 @@ mod model;
 mod render_crops;
 mod sheet;
 mod split;
+mod train_config;
 mod training;
 
 pub(crate) use crops::fnv1a;
@@ -40,7 +41,5 @@ pub use split::{
     content_tokens, head_noun, head_noun_groups, held_out_tokens, official_split_path,
     shared_tokens, verb_twins,
 };
-pub use training::{
-    EpochMetrics, LrSchedule, Progress, TrainConfig, TrainSummary, load_model_split,
-    load_train_config, train,
-};
+pub use train_config::{LrSchedule, TrainConfig, load_train_config};
+pub use training::{EpochMetrics, Progress, TrainSummary, load_model_split, train};
