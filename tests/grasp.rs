@@ -387,6 +387,29 @@ mod in_world {
         assert!(o.success, "{o:?}");
     }
 
+    /// The power drill's and the spoon's scans slipped in the mixed-table scene at seed 0
+    /// while grasps were planned on their visual meshes (the drill never left the table: its
+    /// V-HACD pieces, which the pads touch, are not where the textured scan is). Planned on
+    /// the outer surface of the collision pieces, both are grasped and lifted.
+    #[test]
+    fn scans_that_slipped_are_grasped_on_their_collision_surface() {
+        let mut lib = ObjectLibrary::bundled().unwrap_or_else(|e| panic!("{e}"));
+        lib.use_scans(&crate::common::ycb_assets())
+            .unwrap_or_else(|e| panic!("{e}"));
+        let scene =
+            load_scene(&root().join("scenes/mixed_table.toml")).unwrap_or_else(|e| panic!("{e}"));
+        for class in ["power_drill", "spoon"] {
+            assert!(
+                lib.get(class).is_ok_and(|c| c.scan.is_some()),
+                "{class} is not its scan"
+            );
+            let o = grasp_in_scene(&scene, &lib, class, 0, &GraspConfig::default())
+                .unwrap_or_else(|e| panic!("{e}"));
+            assert!(o.success, "{class}: {o:?}");
+            assert!(o.lift_m > 0.10, "{class}: lifted {:.3} m", o.lift_m);
+        }
+    }
+
     #[test]
     fn out_of_reach_fails_cleanly() {
         let o = grasp("tomato_soup_can", [1.05, 0.45], 5);

@@ -14,6 +14,7 @@ use super::collision::{CollisionModel, ObstacleId};
 use super::error::GraspError;
 use super::kinematics::{Arm, IkOptions};
 use super::planner::{PlannerConfig, plan_path};
+use super::surface::sample_collision_surface;
 use super::synthesis::{ApproachKind, GraspCandidate, SynthesisConfig, sample_surface, synthesize};
 use super::trajectory::Trajectory;
 
@@ -53,11 +54,24 @@ impl FailureReason {
     }
 }
 
+/// Which surface of the object grasps are planned on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspSurface {
+    /// The outer surface of the object's collision pieces, what the pads touch in the
+    /// physics world ([`super::surface`]); the visual mesh when the object has no pieces.
+    Collision,
+    /// The object's visual mesh (for a scan, its textured 16k mesh).
+    Visual,
+}
+
 /// Settings of a grasp.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GraspConfig {
     /// Candidate generation.
     pub synthesis: SynthesisConfig,
+    /// The surface candidates are synthesised from (default: collision).
+    pub surface: GraspSurface,
     /// IK settings (the seed is replaced per call from the grasp seed).
     pub ik: IkOptions,
     /// Planner settings (the seed is replaced from the grasp seed).
@@ -72,7 +86,11 @@ pub struct GraspConfig {
     pub lift_m: f64,
     /// Hold time after the lift (s).
     pub hold_s: f64,
-    /// Largest finger force cap when closing (N).
+    /// Largest finger force cap when closing (N): the squeeze each pad presses with, within
+    /// the Robotiq 2F-85's grip force of 20 to 235 N (the 85 mm stroke gripper the bundled
+    /// one is modelled on) and the bundled fingers' 100 N effort limit. Planned on the
+    /// collision surface, the scans hold at 40 N; 100 N held no more of them
+    /// (`docs/grasp-bench.md`).
     pub force_cap_n: f64,
     /// Smallest finger force cap (N). The cap used is `force_safety` times the squeeze that
     /// holds the object by friction at the planned grasp, `m g (1 + d / r) / (2 mu)` (mu the
@@ -115,6 +133,7 @@ impl Default for GraspConfig {
     fn default() -> Self {
         Self {
             synthesis: SynthesisConfig::default(),
+            surface: GraspSurface::Collision,
             ik: IkOptions {
                 restarts: 6,
                 ..IkOptions::default()
@@ -628,7 +647,16 @@ fn plan_grasp(
         out.failure = Some(FailureReason::NoGraspCandidate);
         return Ok(None);
     };
-    let points = sample_surface(visual, &pose, cfg.surface_points, seed);
+    let pieces = world
+        .object_spec(target)
+        .map(|s| s.pieces.as_slice())
+        .unwrap_or_default();
+    let points = match cfg.surface {
+        GraspSurface::Collision if !pieces.is_empty() => {
+            sample_collision_surface(pieces, &pose, cfg.surface_points, seed)
+        }
+        _ => sample_surface(visual, &pose, cfg.surface_points, seed),
+    };
     let base = world_from_base.translation.vector;
     let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &cfg.synthesis);
     out.candidates = cands.len();
@@ -638,12 +666,17 @@ fn plan_grasp(
         return Ok(None);
     }
     // Candidates the fingers cannot hold (the squeeze they need, weight and lever arm
-    // counted, exceeds the force cap: a heavy pan by the end of its handle) go last, in
-    // their order.
-    let mut cands = cands;
-    cands.sort_by_key(|c| {
-        holding_force_n(world, target, &c.world_from_tcp, cfg).is_some_and(|f| f > cfg.force_cap_n)
-    });
+    // counted, exceeds the force cap: a heavy pan by the end of its handle) go last, the
+    // least demanding of them first (the one nearest the centre of mass turns least in the
+    // pads); the others keep their order.
+    let need = |c: &GraspCandidate| {
+        holding_force_n(world, target, &c.world_from_tcp, cfg)
+            .filter(|f| *f > cfg.force_cap_n)
+            .unwrap_or(0.0)
+    };
+    let mut cands: Vec<(f64, GraspCandidate)> = cands.into_iter().map(|c| (need(&c), c)).collect();
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let cands: Vec<GraspCandidate> = cands.into_iter().map(|(_, c)| c).collect();
     let q0 = world.joint_positions();
     let mut any_ik = false;
     let mut last_detail = String::new();

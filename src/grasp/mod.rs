@@ -1,5 +1,5 @@
 //! Grasping: arm kinematics and IK, a parry3d collision model, grasp synthesis from the
-//! object's mesh, joint-space planning (RRT-Connect), time parameterisation, execution in
+//! surface of the object's collision pieces, joint-space planning (RRT-Connect), time parameterisation, execution in
 //! the physics world and the grasp outcome.
 
 mod bench;
@@ -8,6 +8,7 @@ mod error;
 mod execute;
 mod kinematics;
 mod planner;
+mod surface;
 mod synthesis;
 mod trajectory;
 
@@ -17,9 +18,12 @@ pub use bench::{
 };
 pub use collision::{CollisionModel, Hit, ObstacleId};
 pub use error::GraspError;
-pub use execute::{FailureReason, GraspConfig, GraspOutcome, GraspTarget, grasp_object};
+pub use execute::{
+    FailureReason, GraspConfig, GraspOutcome, GraspSurface, GraspTarget, grasp_object,
+};
 pub use kinematics::{Arm, IK_POSITION_TOL_M, IK_ROTATION_TOL_RAD, IkFailure, IkOptions};
 pub use planner::{PlanFailure, PlannerConfig, edge_is_free, path_length, plan_path, shortcut};
+pub use surface::sample_collision_surface;
 pub use synthesis::{
     ApproachKind, GraspCandidate, GripperGeometry, SurfacePoint, SynthesisConfig, principal_axes,
     sample_surface, synthesize,
