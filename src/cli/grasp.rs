@@ -65,15 +65,25 @@ pub fn run_bench(
     classes: &[String],
 ) -> Result<Outcome, CliError> {
     let lib = library()?;
-    let r = grasp::grasp_bench(
-        &lib,
-        trials,
-        seed,
-        scan_dirs,
-        classes,
-        &GraspConfig::default(),
-    )
-    .map_err(classify)?;
+    let cfg = GraspConfig::default();
+    let r = grasp::grasp_bench(&lib, trials, seed, scan_dirs, classes, &cfg).map_err(classify)?;
+    // Every failed trial with its note, so that a rate below target can be explained.
+    let failed: Vec<serde_json::Value> = r
+        .outcomes
+        .iter()
+        .filter(|o| !o.success)
+        .map(|o| {
+            json!({
+                "class": o.class_id,
+                "failure": o.failure.map(|f| f.as_str()),
+                "detail": o.detail,
+                "approach": o.approach,
+                "width_m": o.width_m,
+                "closed_width_m": o.closed_width_m,
+                "lowest_above_table_m": o.lowest_above_table_m,
+            })
+        })
+        .collect();
     let per_class: serde_json::Map<String, serde_json::Value> = r
         .per_class
         .iter()
@@ -100,6 +110,7 @@ pub fn run_bench(
         "median_plan_ms": r.median_plan_ms,
         "sim_to_real": r.sim_to_real,
         "wall_s": r.wall_s,
+        "failed": failed,
     });
     let mut text = String::new();
     let _ = writeln!(text, "| class | trials | success | failures |");
@@ -126,6 +137,14 @@ pub fn run_bench(
     );
     for (c, why) in &r.excluded {
         let _ = writeln!(text, "excluded (ungraspable): {c}: {why}");
+    }
+    for o in r.outcomes.iter().filter(|o| !o.success) {
+        let f = o.failure.map_or("unknown", |f| f.as_str());
+        let _ = writeln!(
+            text,
+            "failed: {} ({}): {f}: {}",
+            o.class_id, o.object, o.detail
+        );
     }
     Ok(Outcome::ok(value, text))
 }
