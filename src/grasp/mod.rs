@@ -1,6 +1,6 @@
 //! Grasping: arm kinematics and IK, a parry3d collision model, grasp synthesis from the
-//! surface of the object's collision pieces, joint-space planning (RRT-Connect), time parameterisation, execution in
-//! the physics world and the grasp outcome.
+//! outer surface of the object's collision pieces, joint-space planning (RRT-Connect), time
+//! parameterisation, execution in the physics world and the grasp outcome.
 
 mod bench;
 mod collision;

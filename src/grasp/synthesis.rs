@@ -1,12 +1,13 @@
 //! Grasp synthesis from the object's surface at its settled pose.
 //!
 //! Input: world-frame surface points with outward normals, sampled (seeded, area-weighted)
-//! from the object instance's visual mesh placed at the pose the physics world settled it
-//! in. A depth-image point cloud from the chosen crop is the alternative; the mesh is used
-//! because it also covers the object's far side (a single view sees about half of it, so
-//! antipodal checks and finger-clearance checks on the hidden side would be guesses) and
-//! because this stage must not depend on the renderer; the pose is the simulator's settled
-//! pose, the same information a pose estimator would give.
+//! from the outer surface of the object's collision pieces (`surface.rs`: the shapes the pads
+//! will touch; [`sample_surface`] samples a visual mesh instead) placed at the pose the
+//! physics world settled it in. A depth-image point cloud from the chosen crop is the
+//! alternative; the object's own shape is used because it also covers the far side (a single
+//! view sees about half of it, so antipodal checks and finger-clearance checks on the hidden
+//! side would be guesses) and because this stage must not depend on the renderer; the pose is
+//! the simulator's settled pose, the same information a pose estimator would give.
 //!
 //! Candidates: top-down grasps (approach straight down) at yaws every 15°, and side grasps
 //! (approach horizontal) from the robot's side and along the principal axes, each at several
