@@ -387,10 +387,12 @@ mod in_world {
         assert!(o.success, "{o:?}");
     }
 
-    /// The power drill's and the spoon's scans slipped in the mixed-table scene at seed 0
-    /// while grasps were planned on their visual meshes (the drill never left the table: its
-    /// V-HACD pieces, which the pads touch, are not where the textured scan is). Planned on
-    /// the outer surface of the collision pieces, both are grasped and lifted.
+    /// The power drill's scan slipped in the mixed-table scene at seed 0 while grasps were
+    /// planned on its textured mesh (it never left the table: planned 35.4 mm across, taken
+    /// far from its centre of mass); the spoon's fingers closed 10-12 mm short of the width
+    /// planned on its mesh (its V-HACD piece, which the pads touch, fills the space under the
+    /// raised handle). Planned on the outer surface of their collision pieces, both are
+    /// grasped and lifted.
     #[test]
     fn scans_that_slipped_are_grasped_on_their_collision_surface() {
         let mut lib = ObjectLibrary::bundled().unwrap_or_else(|e| panic!("{e}"));
@@ -399,10 +401,17 @@ mod in_world {
         let scene =
             load_scene(&root().join("scenes/mixed_table.toml")).unwrap_or_else(|e| panic!("{e}"));
         for class in ["power_drill", "spoon"] {
+            // The scan's pieces are marked as a decomposition, so its grasps are planned on
+            // them (a proxy's are not).
             assert!(
-                lib.get(class).is_ok_and(|c| c.scan.is_some()),
+                lib.get(class)
+                    .is_ok_and(|c| c.scan.as_ref().is_some_and(|s| s.collision_decomposed)),
                 "{class} is not its scan"
             );
+            let proxy = ObjectLibrary::bundled()
+                .and_then(|l| l.get(class).and_then(|c| c.instance(0)))
+                .unwrap_or_else(|e| panic!("{e}"));
+            assert!(!proxy.collision_decomposed, "{class}'s proxy");
             let o = grasp_in_scene(&scene, &lib, class, 0, &GraspConfig::default())
                 .unwrap_or_else(|e| panic!("{e}"));
             assert!(o.success, "{class}: {o:?}");

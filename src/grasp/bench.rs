@@ -15,7 +15,7 @@ use crate::scene::{Sample, Scene, load_scene};
 use crate::sim::{ObjectSpec, PlacedObject, World, WorldConfig};
 
 use super::error::GraspError;
-use super::execute::{GraspConfig, GraspOutcome, GraspTarget, grasp_object};
+use super::execute::{GraspConfig, GraspOutcome, GraspSurface, GraspTarget, grasp_object};
 
 /// The scene whose table and robot the benchmark uses.
 pub const BENCH_SCENE: &str = "scenes/mixed_table.toml";
@@ -416,6 +416,7 @@ fn ycb_trials(
                     index: idx[0],
                     class_id: &id,
                     visual: &obj.visual,
+                    surface: GraspSurface::Collision,
                 },
                 cfg,
                 trial_seed,

@@ -59,9 +59,11 @@ impl FailureReason {
 #[serde(rename_all = "snake_case")]
 pub enum GraspSurface {
     /// The outer surface of the object's collision pieces, what the pads touch in the
-    /// physics world ([`super::surface`]); the visual mesh when the object has no pieces.
+    /// physics world ([`super::sample_collision_surface`]); the visual mesh when the object
+    /// has no pieces. For a scan, whose V-HACD pieces do not follow its textured mesh.
     Collision,
-    /// The object's visual mesh (for a scan, its textured 16k mesh).
+    /// The object's visual meshes. For a proxy, whose collision pieces are built from the
+    /// same parts (the surfaces agree up to faceting).
     Visual,
 }
 
@@ -70,8 +72,6 @@ pub enum GraspSurface {
 pub struct GraspConfig {
     /// Candidate generation.
     pub synthesis: SynthesisConfig,
-    /// The surface candidates are synthesised from (default: collision).
-    pub surface: GraspSurface,
     /// IK settings (the seed is replaced per call from the grasp seed).
     pub ik: IkOptions,
     /// Planner settings (the seed is replaced from the grasp seed).
@@ -133,7 +133,6 @@ impl Default for GraspConfig {
     fn default() -> Self {
         Self {
             synthesis: SynthesisConfig::default(),
-            surface: GraspSurface::Collision,
             ik: IkOptions {
                 restarts: 6,
                 ..IkOptions::default()
@@ -301,8 +300,10 @@ pub struct GraspTarget<'a> {
     pub index: usize,
     /// Its class id (for the report).
     pub class_id: &'a str,
-    /// Its visual meshes in the object frame (the surface grasps are synthesised from).
+    /// Its visual meshes in the object frame.
     pub visual: &'a [Mesh],
+    /// The surface grasps are synthesised from.
+    pub surface: GraspSurface,
 }
 
 impl<'a> From<&'a PlacedObject> for GraspTarget<'a> {
@@ -312,6 +313,11 @@ impl<'a> From<&'a PlacedObject> for GraspTarget<'a> {
             index: p.index,
             class_id: &p.class_id,
             visual: &p.instance.visual,
+            surface: if p.instance.collision_decomposed {
+                GraspSurface::Collision
+            } else {
+                GraspSurface::Visual
+            },
         }
     }
 }
@@ -371,7 +377,7 @@ pub fn grasp_object(
         model,
         world_from_base,
         target,
-        target_object.visual,
+        target_object,
         cfg,
         seed,
         &mut out,
@@ -625,7 +631,7 @@ fn plan_grasp(
     model: &RobotModel,
     world_from_base: Isometry3<f64>,
     target: usize,
-    visual: &[Mesh],
+    object: GraspTarget<'_>,
     cfg: &GraspConfig,
     seed: u64,
     out: &mut GraspOutcome,
@@ -651,11 +657,11 @@ fn plan_grasp(
         .object_spec(target)
         .map(|s| s.pieces.as_slice())
         .unwrap_or_default();
-    let points = match cfg.surface {
+    let points = match object.surface {
         GraspSurface::Collision if !pieces.is_empty() => {
             sample_collision_surface(pieces, &pose, cfg.surface_points, seed)
         }
-        _ => sample_surface(visual, &pose, cfg.surface_points, seed),
+        _ => sample_surface(object.visual, &pose, cfg.surface_points, seed),
     };
     let base = world_from_base.translation.vector;
     let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &cfg.synthesis);

@@ -1,6 +1,7 @@
 //! Grasping: arm kinematics and IK, a parry3d collision model, grasp synthesis from the
-//! outer surface of the object's collision pieces, joint-space planning (RRT-Connect), time
-//! parameterisation, execution in the physics world and the grasp outcome.
+//! object's surface (a scan's collision pieces, a proxy's mesh), joint-space planning
+//! (RRT-Connect), time parameterisation, execution in the physics world and the grasp
+//! outcome.
 
 mod bench;
 mod collision;

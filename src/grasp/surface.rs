@@ -1,4 +1,4 @@
-//! The surface grasps are planned on: samples of the outer surface of the object's
+//! The surface a scan's grasps are planned on: samples of the outer surface of its
 //! collision pieces, the shapes the pads will actually touch in the physics world.
 //!
 //! A scan's visual mesh and its V-HACD pieces differ: the convex pieces fill the scan's
@@ -8,6 +8,8 @@
 //! (which the solver then throws the object out of). The union of the pieces is sampled
 //! instead: each piece's hull triangles, area-weighted, less the samples that lie inside or
 //! against another piece (the faces where pieces overlap or touch are not on the surface).
+//! A proxy's pieces are built from the same parts as its visual mesh, so a proxy is planned
+//! on its visual mesh ([`super::GraspSurface`], chosen by [`super::GraspTarget`]).
 
 use nalgebra::{Isometry3, Point3, Vector3};
 

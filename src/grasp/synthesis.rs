@@ -1,9 +1,10 @@
 //! Grasp synthesis from the object's surface at its settled pose.
 //!
 //! Input: world-frame surface points with outward normals, sampled (seeded, area-weighted)
-//! from the outer surface of the object's collision pieces (`surface.rs`: the shapes the pads
-//! will touch; [`sample_surface`] samples a visual mesh instead) placed at the pose the
-//! physics world settled it in. A depth-image point cloud from the chosen crop is the
+//! from the object's surface placed at the pose the physics world settled it in: a scan's
+//! collision pieces (`surface.rs`: the shapes the pads will touch, which its textured mesh
+//! does not follow), a proxy's visual mesh ([`sample_surface`]; its pieces are built from
+//! the same parts). A depth-image point cloud from the chosen crop is the
 //! alternative; the object's own shape is used because it also covers the far side (a single
 //! view sees about half of it, so antipodal checks and finger-clearance checks on the hidden
 //! side would be guesses) and because this stage must not depend on the renderer; the pose is

@@ -41,6 +41,10 @@ pub struct ObjectInstance {
     pub friction: f64,
     /// Restitution.
     pub restitution: f64,
+    /// Whether the collision pieces are a convex decomposition of a scanned mesh (a YCB
+    /// scan's V-HACD pieces), which fill the scan's concavities and round off its thin
+    /// detail, rather than built from the same parts as the visual meshes (a proxy).
+    pub collision_decomposed: bool,
 }
 
 impl ObjectInstance {
@@ -195,6 +199,7 @@ impl ObjectClass {
             collision_volume_m3: props.volume_m3,
             friction: self.friction,
             restitution: self.restitution,
+            collision_decomposed: false,
         };
         let (lo, hi) = inst.aabb_m();
         inst.extents_m = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
@@ -225,8 +230,11 @@ impl ObjectClass {
         if scan.visual.iter().all(|m| m.indices.is_empty()) {
             return Err(err("no visual triangles (textured.obj)".into()));
         }
-        self.assemble(0, scan.visual.clone(), collision, scan.mass_kg)
-            .ok_or_else(|| err("the collision pieces have no volume (degenerate hulls)".into()))
+        let mut inst = self
+            .assemble(0, scan.visual.clone(), collision, scan.mass_kg)
+            .ok_or_else(|| err("the collision pieces have no volume (degenerate hulls)".into()))?;
+        inst.collision_decomposed = true;
+        Ok(inst)
     }
 
     fn part_mesh(
