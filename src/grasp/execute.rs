@@ -14,6 +14,7 @@ use super::collision::{CollisionModel, ObstacleId};
 use super::error::GraspError;
 use super::kinematics::{Arm, IkOptions};
 use super::planner::{PlannerConfig, plan_path};
+use super::surface::sample_collision_surface;
 use super::synthesis::{ApproachKind, GraspCandidate, SynthesisConfig, sample_surface, synthesize};
 use super::trajectory::Trajectory;
 
@@ -53,6 +54,19 @@ impl FailureReason {
     }
 }
 
+/// Which surface of the object grasps are planned on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspSurface {
+    /// The outer surface of the object's collision pieces, what the pads touch in the
+    /// physics world ([`super::sample_collision_surface`]); the visual mesh when the object
+    /// has no pieces. For a scan, whose V-HACD pieces do not follow its textured mesh.
+    Collision,
+    /// The object's visual meshes. For a proxy, whose collision pieces are built from the
+    /// same parts (the surfaces agree up to faceting).
+    Visual,
+}
+
 /// Settings of a grasp.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GraspConfig {
@@ -72,7 +86,11 @@ pub struct GraspConfig {
     pub lift_m: f64,
     /// Hold time after the lift (s).
     pub hold_s: f64,
-    /// Largest finger force cap when closing (N).
+    /// Largest finger force cap when closing (N): the squeeze each pad presses with, within
+    /// the Robotiq 2F-85's grip force of 20 to 235 N (the 85 mm stroke gripper the bundled
+    /// one is modelled on) and the bundled fingers' 100 N effort limit. Planned on the
+    /// collision surface, the scans hold at 40 N; 100 N held no more of them
+    /// (`docs/grasp-bench.md`).
     pub force_cap_n: f64,
     /// Smallest finger force cap (N). The cap used is `force_safety` times the squeeze that
     /// holds the object by friction at the planned grasp, `m g (1 + d / r) / (2 mu)` (mu the
@@ -282,8 +300,10 @@ pub struct GraspTarget<'a> {
     pub index: usize,
     /// Its class id (for the report).
     pub class_id: &'a str,
-    /// Its visual meshes in the object frame (the surface grasps are synthesised from).
+    /// Its visual meshes in the object frame.
     pub visual: &'a [Mesh],
+    /// The surface grasps are synthesised from.
+    pub surface: GraspSurface,
 }
 
 impl<'a> From<&'a PlacedObject> for GraspTarget<'a> {
@@ -293,6 +313,11 @@ impl<'a> From<&'a PlacedObject> for GraspTarget<'a> {
             index: p.index,
             class_id: &p.class_id,
             visual: &p.instance.visual,
+            surface: if p.instance.collision_decomposed {
+                GraspSurface::Collision
+            } else {
+                GraspSurface::Visual
+            },
         }
     }
 }
@@ -352,7 +377,7 @@ pub fn grasp_object(
         model,
         world_from_base,
         target,
-        target_object.visual,
+        target_object,
         cfg,
         seed,
         &mut out,
@@ -606,7 +631,7 @@ fn plan_grasp(
     model: &RobotModel,
     world_from_base: Isometry3<f64>,
     target: usize,
-    visual: &[Mesh],
+    object: GraspTarget<'_>,
     cfg: &GraspConfig,
     seed: u64,
     out: &mut GraspOutcome,
@@ -628,7 +653,16 @@ fn plan_grasp(
         out.failure = Some(FailureReason::NoGraspCandidate);
         return Ok(None);
     };
-    let points = sample_surface(visual, &pose, cfg.surface_points, seed);
+    let pieces = world
+        .object_spec(target)
+        .map(|s| s.pieces.as_slice())
+        .unwrap_or_default();
+    let points = match object.surface {
+        GraspSurface::Collision if !pieces.is_empty() => {
+            sample_collision_surface(pieces, &pose, cfg.surface_points, seed)
+        }
+        _ => sample_surface(object.visual, &pose, cfg.surface_points, seed),
+    };
     let base = world_from_base.translation.vector;
     let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &cfg.synthesis);
     out.candidates = cands.len();
@@ -638,12 +672,17 @@ fn plan_grasp(
         return Ok(None);
     }
     // Candidates the fingers cannot hold (the squeeze they need, weight and lever arm
-    // counted, exceeds the force cap: a heavy pan by the end of its handle) go last, in
-    // their order.
-    let mut cands = cands;
-    cands.sort_by_key(|c| {
-        holding_force_n(world, target, &c.world_from_tcp, cfg).is_some_and(|f| f > cfg.force_cap_n)
-    });
+    // counted, exceeds the force cap: a heavy pan by the end of its handle) go last, the
+    // least demanding of them first (the one nearest the centre of mass turns least in the
+    // pads); the others keep their order.
+    let need = |c: &GraspCandidate| {
+        holding_force_n(world, target, &c.world_from_tcp, cfg)
+            .filter(|f| *f > cfg.force_cap_n)
+            .unwrap_or(0.0)
+    };
+    let mut cands: Vec<(f64, GraspCandidate)> = cands.into_iter().map(|c| (need(&c), c)).collect();
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let cands: Vec<GraspCandidate> = cands.into_iter().map(|(_, c)| c).collect();
     let q0 = world.joint_positions();
     let mut any_ik = false;
     let mut last_detail = String::new();
