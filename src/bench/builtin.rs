@@ -37,6 +37,12 @@ pub enum RetrieverSpec {
         /// The command line, run by `sh -c`.
         command: String,
     },
+    /// A retriever the caller of [`crate::bench::run_with`] makes (a Python callable);
+    /// never parsed from `--retriever`.
+    Custom {
+        /// The name results report (e.g. `python:my_policy`).
+        name: String,
+    },
 }
 
 impl RetrieverSpec {
@@ -78,6 +84,7 @@ impl RetrieverSpec {
             RetrieverSpec::Random => "random".into(),
             RetrieverSpec::Oracle => "oracle".into(),
             RetrieverSpec::External { command } => format!("external:{command}"),
+            RetrieverSpec::Custom { name } => name.clone(),
         }
     }
 }

@@ -1,32 +1,27 @@
 //! Episodes: which objects are on the table, which verb is asked for and how it is phrased
-//! (planned up front from the scene and the seed), and running one episode end to end.
+//! (planned up front from the scene and the seed), and what running one needs
+//! ([`EpisodeContext`]); the run itself is in `phases.rs`.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-use image::ImageFormat;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::assets::{ObjectLibrary, RobotModel};
-use crate::grasp::{GraspTarget, scene_robot};
+use crate::grasp::scene_robot;
 use crate::lang::{TemplateKind, TemplateRole, render_command, templates};
 use crate::model::{Side, Split};
-use crate::render::{self, CropConfig, Renderer, SceneMeshes};
+use crate::render::CropConfig;
 use crate::scene::{Candidates, CommandStyle, Scene, TemplateSet};
 use crate::seed::derive_seed;
-use crate::sim::{World, WorldConfig};
 
 use super::builtin::GroundTruth;
 use super::error::BenchError;
-use super::policy::{Candidate, Grasper, Observation, Retriever};
-use super::record::{CandidateRecord, EpisodeFailure, EpisodeRecord, GraspRecord, Timing};
 
 const STREAM_EPISODE: u64 = 0xe915;
 const STREAM_PLAN: u64 = 0x91a2;
-const STREAM_GRASP: u64 = 0x6a25;
 
 /// One planned episode: everything about it that is decided before the world is built.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -412,361 +407,11 @@ pub fn episode_dir(spec: &EpisodeSpec) -> PathBuf {
         .join(format!("{:04}", spec.episode))
 }
 
-fn rel_string(p: &Path) -> String {
+pub(super) fn rel_string(p: &Path) -> String {
     p.components()
         .map(|c| c.as_os_str().to_string_lossy().to_string())
         .collect::<Vec<_>>()
         .join("/")
-}
-
-/// The record of an episode before its outcome is known: nothing chosen, no failure.
-fn base_record(
-    spec: &EpisodeSpec,
-    retriever: &str,
-    grasper: &str,
-    timing: Timing,
-) -> EpisodeRecord {
-    EpisodeRecord {
-        episode_id: spec.episode_id.clone(),
-        index: spec.index,
-        scene: spec.scene.clone(),
-        episode: spec.episode,
-        seed: spec.seed,
-        command: spec.command.clone(),
-        verb: spec.verb.clone(),
-        template: spec.template.clone(),
-        command_style: spec.command_style.clone(),
-        answer_class: spec.answer_class.clone(),
-        answer_side: spec.answer_side,
-        retriever: retriever.to_string(),
-        grasper: grasper.to_string(),
-        candidates: Vec::new(),
-        chosen: None,
-        truth: Vec::new(),
-        retrieval_top1: false,
-        retrieval_top2: false,
-        grasp: None,
-        grasp_success: false,
-        end_to_end_success: false,
-        failure: None,
-        failure_detail: String::new(),
-        sim_s: 0.0,
-        timing,
-    }
-}
-
-/// A record of an episode that stopped before retrieval.
-fn failed_record(
-    spec: &EpisodeSpec,
-    retriever: &str,
-    grasper: &str,
-    reason: EpisodeFailure,
-    detail: String,
-    timing: Timing,
-) -> EpisodeRecord {
-    EpisodeRecord {
-        failure: Some(reason),
-        failure_detail: detail,
-        ..base_record(spec, retriever, grasper, timing)
-    }
-}
-
-/// Indices of `scores` from best to worst (ties: the earlier candidate first).
-fn ranking(scores: &[f64]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..scores.len()).collect();
-    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
-    order
-}
-
-/// Runs one episode: builds and settles the world, renders the frame and crops, asks the
-/// retriever, grasps the best candidate with the grasper and scores the outcome. Failures of
-/// the episode (setup, policy, grasp) are recorded in the returned record; an error is
-/// returned only when the run cannot go on (the run folder cannot be written).
-pub fn run_episode(
-    spec: &EpisodeSpec,
-    ctx: &EpisodeContext<'_>,
-    renderer: &mut Renderer,
-    retriever: &mut dyn Retriever,
-    grasper: &mut dyn Grasper,
-) -> Result<EpisodeRecord, BenchError> {
-    let t0 = Instant::now();
-    let mut timing = Timing::default();
-    let rname = retriever.name();
-    let gname = grasper.name();
-    let scene = episode_scene(ctx.scene, spec);
-
-    // Setup: the world, settled.
-    let (mut world, placed) =
-        match World::from_scene(&scene, ctx.library, spec.seed, WorldConfig::default()) {
-            Ok(w) => w,
-            Err(e) => {
-                timing.setup_s = t0.elapsed().as_secs_f64();
-                timing.total_s = timing.setup_s;
-                return Ok(failed_record(
-                    spec,
-                    &rname,
-                    &gname,
-                    EpisodeFailure::SetupFailed,
-                    e.to_string(),
-                    timing,
-                ));
-            }
-        };
-    let settle_sim_s = world.time_s();
-    let mesh_mark = renderer.mesh_count();
-    let meshes = SceneMeshes::upload(renderer, &scene, ctx.robot, &placed, &world);
-    timing.setup_s = t0.elapsed().as_secs_f64();
-
-    // Render.
-    let t = Instant::now();
-    let Some(cam) = scene.cameras.first() else {
-        renderer.truncate_meshes(mesh_mark);
-        return Ok(failed_record(
-            spec,
-            &rname,
-            &gname,
-            EpisodeFailure::SetupFailed,
-            format!("{}: the scene has no camera", scene.source.display()),
-            timing,
-        ));
-    };
-    let camera = render::camera_from_scene(cam);
-    let rendered = meshes.and_then(|m| {
-        let draw = m.render_scene(&world);
-        renderer
-            .render_with_crops(&draw, &camera, &ctx.crop)
-            .map(|(f, c)| (m, f, c))
-    });
-    renderer.truncate_meshes(mesh_mark);
-    let (meshes, frame, crops) = match rendered {
-        Ok(r) => r,
-        Err(e) => {
-            timing.render_s = t.elapsed().as_secs_f64();
-            timing.total_s = t0.elapsed().as_secs_f64();
-            return Ok(failed_record(
-                spec,
-                &rname,
-                &gname,
-                EpisodeFailure::SetupFailed,
-                format!("rendering: {e}"),
-                timing,
-            ));
-        }
-    };
-    let rel_dir = episode_dir(spec);
-    let dir = ctx.run_dir.join(&rel_dir);
-    std::fs::create_dir_all(&dir).map_err(|e| BenchError::io(&dir, e))?;
-    let verb = spec.verb.as_str();
-    let mut records = Vec::new();
-    let mut candidates = Vec::new();
-    let mut truth_names = Vec::new();
-    for o in meshes.objects() {
-        let class = ctx.library.get(&o.class_id).ok();
-        let affords = class.is_some_and(|c| c.verbs.iter().any(|v| v == verb));
-        let scan = class
-            .filter(|c| c.scan.is_some())
-            .and_then(|c| c.ycb.clone());
-        if affords {
-            truth_names.push(o.name.clone());
-        }
-        let crop = crops.iter().find(|c| c.instance_id == o.instance_id);
-        let mut rec = CandidateRecord {
-            name: o.name.clone(),
-            class_id: o.class_id.clone(),
-            scan,
-            affords,
-            visible: false,
-            score: None,
-            visible_px: crop.map_or(0, |c| c.visible_px),
-            occluded_fraction: crop.map_or(1.0, |c| c.occluded_fraction),
-            flagged_low_visibility: crop.is_none_or(|c| c.flagged_low_visibility),
-            crop: None,
-        };
-        if let Some((c, img, box_px)) = crop.and_then(|c| Some((c, c.image.as_ref()?, c.box_px?))) {
-            let k = candidates.len();
-            let rel = rel_dir.join(format!("c{k}.png"));
-            let path = ctx.run_dir.join(&rel);
-            img.save_with_format(&path, ImageFormat::Png)
-                .map_err(|e| BenchError::io(&path, e))?;
-            rec.visible = true;
-            rec.crop = Some(rel_string(&rel));
-            candidates.push((
-                records.len(),
-                affords,
-                Candidate {
-                    name: o.name.clone(),
-                    instance_id: o.instance_id,
-                    crop: img.clone(),
-                    crop_png: std::path::absolute(&path).unwrap_or(path),
-                    box_px,
-                    visible_px: c.visible_px,
-                    occluded_fraction: c.occluded_fraction,
-                    flagged_low_visibility: c.flagged_low_visibility,
-                },
-            ));
-        }
-        records.push(rec);
-    }
-    let (mut rgb_png, mut depth_png) = (None, None);
-    if ctx.keep_frames {
-        let p = dir.join("rgb.png");
-        frame
-            .rgb
-            .save_with_format(&p, ImageFormat::Png)
-            .map_err(|e| BenchError::io(&p, e))?;
-        rgb_png = Some(std::path::absolute(&p).unwrap_or(p));
-        let p = dir.join("depth.png");
-        frame
-            .save_depth_png_mm(&p)
-            .map_err(|e| BenchError::io(&p, e))?;
-        depth_png = Some(std::path::absolute(&p).unwrap_or(p));
-    }
-    timing.render_s = t.elapsed().as_secs_f64();
-
-    let mut rec = base_record(spec, &rname, &gname, timing);
-    rec.truth = truth_names;
-    if candidates.is_empty() {
-        rec.candidates = records;
-        rec.failure = Some(EpisodeFailure::NoVisibleCandidates);
-        rec.failure_detail = "no object of the scene is visible from the camera".into();
-        rec.sim_s = settle_sim_s;
-        rec.timing.total_s = t0.elapsed().as_secs_f64();
-        return Ok(rec);
-    }
-
-    // Retrieve.
-    let t = Instant::now();
-    let obs = Observation {
-        episode_id: spec.episode_id.clone(),
-        command: spec.command.clone(),
-        candidates: candidates.iter().map(|(_, _, c)| c.clone()).collect(),
-        camera: render::camera_json(&camera),
-        rgb_png,
-        depth_png,
-    };
-    let truth: Vec<bool> = candidates.iter().map(|(_, a, _)| *a).collect();
-    if let Some(table) = ctx.ground_truth {
-        let affords = candidates.iter().map(|(_, a, c)| (c.name.clone(), *a));
-        table.set(&spec.episode_id, affords);
-    }
-    let scores = retriever.score(&obs).and_then(|s| {
-        if s.len() != truth.len() {
-            Err(super::PolicyError::Failed(format!(
-                "{} scores for {} candidates: expected one per candidate",
-                s.len(),
-                truth.len()
-            )))
-        } else if let Some(bad) = s.iter().find(|v| !v.is_finite()) {
-            Err(super::PolicyError::Failed(format!(
-                "score {bad}: expected finite numbers"
-            )))
-        } else {
-            Ok(s)
-        }
-    });
-    rec.timing.retrieve_s = t.elapsed().as_secs_f64();
-    let scores = match scores {
-        Ok(s) => s,
-        Err(e) => {
-            rec.candidates = records;
-            rec.failure = Some(e.reason());
-            rec.failure_detail = e.to_string();
-            rec.sim_s = settle_sim_s;
-            rec.timing.total_s = t0.elapsed().as_secs_f64();
-            return Ok(rec);
-        }
-    };
-    for ((ri, _, _), s) in candidates.iter().zip(&scores) {
-        records[*ri].score = Some(*s);
-    }
-    let order = ranking(&scores);
-    let best = order[0];
-    rec.retrieval_top1 = truth[best];
-    rec.retrieval_top2 = order.iter().take(2).any(|&i| truth[i]);
-    let (_, _, chosen) = &candidates[best];
-    rec.chosen = Some(chosen.name.clone());
-    rec.candidates = records;
-
-    // Grasp the chosen object.
-    let Some(p) = placed.iter().find(|p| p.name == chosen.name) else {
-        rec.failure = Some(EpisodeFailure::SetupFailed);
-        rec.failure_detail = format!("candidate {} is not in the world", chosen.name);
-        return Ok(rec);
-    };
-    let grasp_seed = derive_seed(spec.seed, STREAM_GRASP, 0);
-    let t = Instant::now();
-    let outcome = grasper.grasp(
-        &mut world,
-        ctx.robot,
-        scene.robot.world_from_base(),
-        GraspTarget::from(p),
-        grasp_seed,
-    );
-    let grasp_wall = t.elapsed().as_secs_f64();
-    rec.sim_s = world.time_s();
-    match outcome {
-        Ok(o) => {
-            rec.timing.plan_s = o.plan_ms / 1e3;
-            rec.timing.execute_s = (grasp_wall - rec.timing.plan_s).max(0.0);
-            rec.grasp_success = o.success;
-            rec.end_to_end_success = o.success && rec.retrieval_top1;
-            if !truth.contains(&true) {
-                // No visible candidate affords the verb: retrieval could not succeed, whatever
-                // the grasp of the chosen object did (its outcome stays in `grasp`).
-                let hidden: Vec<&str> = rec
-                    .candidates
-                    .iter()
-                    .filter(|c| !c.visible && rec.truth.contains(&c.name))
-                    .map(|c| c.name.as_str())
-                    .collect();
-                rec.failure = Some(EpisodeFailure::TargetNotVisible);
-                rec.failure_detail = format!(
-                    "no visible object affords \"{}\" ({} not visible from the camera); \
-                     the policy chose {}",
-                    spec.verb,
-                    hidden.join(", "),
-                    o.object
-                );
-            } else if let Some(f) = o.failure {
-                rec.failure = Some(f.into());
-                rec.failure_detail = o.detail.clone();
-            } else if !rec.retrieval_top1 {
-                rec.failure = Some(EpisodeFailure::WrongObject);
-                rec.failure_detail = format!(
-                    "grasped {} ({}), which does not afford \"{}\"",
-                    o.object, o.class_id, spec.verb
-                );
-            }
-            rec.grasp = Some(GraspRecord {
-                object: o.object,
-                class_id: o.class_id,
-                success: o.success,
-                failure: o.failure,
-                lift_m: o.lift_m,
-                lowest_above_table_m: o.lowest_above_table_m,
-                sim_s: o.sim_s,
-                candidates: o.candidates,
-                candidate_rank: o.candidate_rank,
-                approach: o.approach.map(|a| {
-                    serde_json::to_value(a)
-                        .ok()
-                        .and_then(|v| v.as_str().map(str::to_string))
-                        .unwrap_or_else(|| format!("{a:?}"))
-                }),
-                finger_contacts: o.finger_contacts,
-                tracking_error_max_rad: o.tracking_error_max_rad,
-                knocked_off: o.knocked_off,
-                detail: o.detail,
-            });
-        }
-        Err(e) => {
-            rec.timing.execute_s = grasp_wall;
-            rec.failure = Some(EpisodeFailure::GraspError);
-            rec.failure_detail = e.to_string();
-        }
-    }
-    rec.timing.total_s = t0.elapsed().as_secs_f64();
-    Ok(rec)
 }
 
 /// The robot of a scene, for [`EpisodeContext::robot`].

@@ -11,6 +11,7 @@ mod external;
 mod lock;
 mod markdown;
 mod metrics;
+mod phases;
 mod policy;
 mod record;
 mod report;
@@ -22,7 +23,7 @@ pub use builtin::{
 };
 pub use episode::{
     AnswerRule, Answers, EpisodeContext, EpisodeSpec, episode_dir, episode_scene, load_scene_robot,
-    plan_scene_episodes, run_episode,
+    plan_scene_episodes,
 };
 pub use error::BenchError;
 pub use external::{ExternalRetriever, PROTOCOL_VERSION, kill_policy_processes};
@@ -32,10 +33,12 @@ pub use metrics::{
     ClusterInterval, GraspClassStats, GroupStats, RunInfo, SideStats, StageTiming, Summary,
     TimingSummary, cluster_bootstrap, summarize, wilson_interval,
 };
+pub use phases::{Episode, Setup, run_episode};
 pub use policy::{Candidate, Grasper, Observation, PolicyError, Retriever};
 pub use record::{CandidateRecord, EpisodeFailure, EpisodeRecord, GraspRecord, Timing};
 pub use report::{write_atomic, write_report_html, write_summary_files};
 pub use runner::{
     BenchConfig, MANIFEST_FILE, Manifest, ManifestScene, POLICY_LOG_FILE, ProgressFn, RESULTS_FILE,
-    RunOutput, Shard, Suite, default_suite, load_suite, merge, read_results, results_text, run,
+    Renderers, RetrieverFactory, RunOutput, Shard, Suite, default_suite, load_suite, merge,
+    read_results, results_text, run, run_with,
 };

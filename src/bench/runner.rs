@@ -22,12 +22,12 @@ use super::builtin::{
 };
 use super::episode::{
     AnswerRule, Answers, EpisodeContext, EpisodeSpec, load_scene_robot, plan_scene_episodes,
-    run_episode,
 };
 use super::error::BenchError;
 use super::external::ExternalRetriever;
 use super::lock::{LOCK_FILE, RunLock};
 use super::metrics::{RunInfo, Summary, summarize};
+use super::phases::run_episode;
 use super::policy::Retriever;
 use super::record::EpisodeRecord;
 use super::report::{write_atomic, write_summary_files};
@@ -474,12 +474,70 @@ pub struct RunOutput {
 /// Progress after each episode: done, total, the record.
 pub type ProgressFn<'a> = dyn Fn(usize, usize, &EpisodeRecord) + Sync + 'a;
 
-/// The run's retriever; an oracle reads the ground truth from `truth`.
+/// The renderers of one worker: one per camera depth range (near and far planes), made
+/// when a scene first needs it.
+pub struct Renderers {
+    adapter: AdapterChoice,
+    lod_error_m: f32,
+    made: Vec<((u64, u64), Renderer)>,
+}
+
+impl Renderers {
+    /// No renderer yet; those made will use `adapter` and draw meshes at `lod_error_m`.
+    pub fn new(adapter: AdapterChoice, lod_error_m: f32) -> Self {
+        Self {
+            adapter,
+            lod_error_m,
+            made: Vec::new(),
+        }
+    }
+
+    /// The renderer for `scene`'s first camera.
+    pub fn for_scene(&mut self, scene: &Scene) -> Result<&mut Renderer, BenchError> {
+        let cam = scene.cameras.first();
+        let key = cam.map_or((0, 0), |c| (c.near_m.to_bits(), c.far_m.to_bits()));
+        let pos = match self.made.iter().position(|(k, _)| *k == key) {
+            Some(p) => p,
+            None => {
+                let mut rc = RenderConfig {
+                    adapter: self.adapter.clone(),
+                    ..RenderConfig::default()
+                }
+                .with_lod_error_m(self.lod_error_m);
+                if let Some(c) = cam {
+                    rc.near_m = c.near_m;
+                    rc.far_m = c.far_m;
+                }
+                let r = Renderer::new(rc).map_err(|e| BenchError::Setup(e.to_string()))?;
+                self.made.push((key, r));
+                self.made.len() - 1
+            }
+        };
+        Ok(&mut self.made[pos].1)
+    }
+}
+
+/// Makes the retriever of one worker thread, for [`RetrieverSpec::Custom`] runs.
+pub type RetrieverFactory<'a> = dyn Fn() -> Result<Box<dyn Retriever>, BenchError> + Sync + 'a;
+
+/// The run's retriever; an oracle reads the ground truth from `truth`, a custom one comes
+/// from `custom`.
 fn make_retriever(
     cfg: &BenchConfig,
     truth: &GroundTruth,
+    custom: Option<&RetrieverFactory<'_>>,
 ) -> Result<Box<dyn Retriever>, BenchError> {
     Ok(match &cfg.retriever {
+        RetrieverSpec::Custom { name } => match custom {
+            Some(make) => make()?,
+            None => {
+                return Err(BenchError::InvalidArgument {
+                    field: "retriever".into(),
+                    value: name.clone(),
+                    expected: "a retriever factory for a custom retriever (bench::run_with)".into(),
+                });
+            }
+        },
         RetrieverSpec::Embedding { model_dir } => Box::new(EmbeddingRetriever::load(model_dir)?),
         RetrieverSpec::Random => Box::new(RandomRetriever::new(cfg.seed)),
         RetrieverSpec::Oracle => Box::new(OracleRetriever::new(truth.clone())),
@@ -593,6 +651,17 @@ pub fn run(
     lib: &ObjectLibrary,
     progress: &ProgressFn<'_>,
 ) -> Result<RunOutput, BenchError> {
+    run_with(cfg, lib, progress, None)
+}
+
+/// [`run`], with `custom` making each worker's retriever when `cfg.retriever` is
+/// [`RetrieverSpec::Custom`] (a Python callable, say); other retrievers ignore it.
+pub fn run_with(
+    cfg: &BenchConfig,
+    lib: &ObjectLibrary,
+    progress: &ProgressFn<'_>,
+    custom: Option<&RetrieverFactory<'_>>,
+) -> Result<RunOutput, BenchError> {
     let t0 = Instant::now();
     if cfg.jobs == 0 {
         return Err(BenchError::InvalidArgument {
@@ -676,34 +745,14 @@ pub fn run(
                     if next.load(Ordering::SeqCst) >= todo.len() {
                         return Ok(());
                     }
-                    let mut retriever = make_retriever(cfg, truth)?;
+                    let mut retriever = make_retriever(cfg, truth, custom)?;
                     let mut grasper = ScriptedGrasper::default();
-                    let mut renderers: Vec<((u64, u64), Renderer)> = Vec::new();
+                    let mut renderers = Renderers::new(cfg.adapter.clone(), cfg.lod_error_m);
                     loop {
                         let i = next.fetch_add(1, Ordering::SeqCst);
                         let Some(spec) = todo.get(i) else { break };
                         let scene = &suite.scenes[spec.scene_index];
-                        let cam = scene.cameras.first();
-                        let key = cam.map_or((0, 0), |c| (c.near_m.to_bits(), c.far_m.to_bits()));
-                        let pos = match renderers.iter().position(|(k, _)| *k == key) {
-                            Some(p) => p,
-                            None => {
-                                let mut rc = RenderConfig {
-                                    adapter: cfg.adapter.clone(),
-                                    ..RenderConfig::default()
-                                }
-                                .with_lod_error_m(cfg.lod_error_m);
-                                if let Some(c) = cam {
-                                    rc.near_m = c.near_m;
-                                    rc.far_m = c.far_m;
-                                }
-                                let r = Renderer::new(rc)
-                                    .map_err(|e| BenchError::Setup(e.to_string()))?;
-                                renderers.push((key, r));
-                                renderers.len() - 1
-                            }
-                        };
-                        let renderer = &mut renderers[pos].1;
+                        let renderer = renderers.for_scene(scene)?;
                         let ctx = EpisodeContext {
                             scene,
                             robot: &suite.robots[spec.scene_index],
