@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_external;
+mod bench_gate;
 mod bench_report;
 mod cli;
 mod common;

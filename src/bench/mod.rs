@@ -8,6 +8,7 @@ mod builtin;
 mod episode;
 mod error;
 mod external;
+mod gate;
 mod lock;
 mod markdown;
 mod metrics;
@@ -27,6 +28,7 @@ pub use episode::{
 };
 pub use error::BenchError;
 pub use external::{ExternalRetriever, PROTOCOL_VERSION, kill_policy_processes};
+pub use gate::{Floors, Rate, Shortfall};
 pub use lock::{LOCK_FILE, LockOwner, RunLock, host_name, release_run_lock};
 pub use markdown::summary_markdown;
 pub use metrics::{

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::anyhow;
 
-use handme::bench::{self, BenchConfig, BenchError, EpisodeRecord, RetrieverSpec, Shard};
+use handme::bench::{self, BenchConfig, BenchError, EpisodeRecord, Floors, RetrieverSpec, Shard};
 use handme::render::{AdapterChoice, CropMode};
 
 use super::render::CropModeArg;
@@ -50,6 +50,8 @@ pub struct BenchArgs {
     pub lod_error_m: f32,
     /// Which side of the official class split episodes ask for.
     pub answers: AnswersArg,
+    /// `--fail-under`: floors under the run's rates.
+    pub fail_under: Option<String>,
 }
 
 /// `--answers`: the side of the official class split whose classes episodes ask for.
@@ -128,6 +130,12 @@ fn pct(x: f64) -> String {
 
 /// Runs `bench`.
 pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
+    let floors = args
+        .fail_under
+        .as_deref()
+        .map(Floors::parse)
+        .transpose()
+        .map_err(bench_error)?;
     let mut cfg = BenchConfig::defaults(args.out.clone()).map_err(bench_error)?;
     cfg.lod_error_m = args.lod_error_m;
     if !args.scenes.is_empty() {
@@ -224,7 +232,38 @@ pub fn run(args: &BenchArgs) -> Result<Outcome, CliError> {
             cfg.out.join(bench::POLICY_LOG_FILE).display()
         );
     }
-    summary_outcome(&out.summary, &cfg.out)
+    let mut outcome = summary_outcome(&out.summary, &cfg.out)?;
+    if let Some(floors) = floors {
+        gate(&floors, &out.summary, &mut outcome);
+    }
+    Ok(outcome)
+}
+
+/// The CI gate: says on stderr which rates fell below their floors (and that all passed),
+/// adds them to the JSON (`fail_under`), and makes the exit status
+/// [`super::output::EXIT_BELOW_FLOOR`] when any did.
+fn gate(floors: &Floors, summary: &bench::Summary, outcome: &mut Outcome) {
+    let short = floors.check(summary);
+    for s in &short {
+        eprintln!("fail-under: {s}");
+    }
+    if short.is_empty() {
+        let passed: Vec<String> = floors
+            .floors
+            .iter()
+            .map(|(r, f)| format!("{}={f}", r.key()))
+            .collect();
+        eprintln!(
+            "fail-under: every rate is at or above its floor ({})",
+            passed.join(",")
+        );
+    }
+    outcome.json["fail_under"] = serde_json::json!({
+        "floors": floors.floors.iter().map(|(r, f)| (r.key(), *f)).collect::<std::collections::BTreeMap<_, _>>(),
+        "below": short,
+        "passed": short.is_empty(),
+    });
+    outcome.below_floor = !short.is_empty();
 }
 
 /// The summary as the command's result: JSON, or the table and where the files are.

@@ -343,6 +343,10 @@ enum Command {
         /// Graphics adapter: a substring of its name (default: HANDME_ADAPTER, else the best).
         #[arg(long, value_name = "SUBSTR")]
         adapter: Option<String>,
+        /// CI gate: exit 3 when a rate falls below its floor, e.g. top1=0.5,e2e=0.45 (rates
+        /// top1, top2, grasp, e2e; fractions in [0, 1]).
+        #[arg(long, value_name = "RATE=MIN,...")]
+        fail_under: Option<String>,
     },
     /// Merge the run folders of shards into one summary (equal to one unsharded run).
     Merge {
@@ -506,6 +510,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             keep_frames,
             adapter,
             answers,
+            fail_under,
         } => bench::run(&bench::BenchArgs {
             scenes,
             episodes,
@@ -524,6 +529,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             lod_error_m,
             scan_dirs: scans.dirs()?,
             answers,
+            fail_under,
         }),
         Command::Merge { dirs, out } => bench::merge(&dirs, &out),
         Command::Retrieve {

@@ -148,5 +148,6 @@ pub fn run(check: bool, scan_dirs: &[PathBuf]) -> Result<Outcome, CliError> {
         json,
         text,
         user_failure: check && !failures.is_empty(),
+        below_floor: false,
     })
 }

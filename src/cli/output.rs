@@ -14,7 +14,14 @@ pub struct Outcome {
     pub text: String,
     /// Exit with 1 although the command ran (e.g. `validate` found problems).
     pub user_failure: bool,
+    /// Exit with [`EXIT_BELOW_FLOOR`]: `bench` ran, but a rate fell below its
+    /// `--fail-under` floor.
+    pub below_floor: bool,
 }
+
+/// The exit status of a `bench` whose rates fell below a `--fail-under` floor (the run and
+/// its files are complete).
+pub const EXIT_BELOW_FLOOR: u8 = 3;
 
 impl Outcome {
     /// A successful outcome.
@@ -23,6 +30,7 @@ impl Outcome {
             json,
             text,
             user_failure: false,
+            below_floor: false,
         }
     }
 }
@@ -61,7 +69,13 @@ pub fn finish(result: Result<Outcome, CliError>, json: bool) -> ExitCode {
                     let _ = writeln!(stdout);
                 }
             }
-            ExitCode::from(if out.user_failure { 1 } else { 0 })
+            ExitCode::from(if out.below_floor {
+                EXIT_BELOW_FLOOR
+            } else if out.user_failure {
+                1
+            } else {
+                0
+            })
         }
         Err(e) => {
             let (code, kind, err) = match e {

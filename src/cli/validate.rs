@@ -280,5 +280,6 @@ pub fn run(paths: &[PathBuf]) -> Result<Outcome, CliError> {
         json,
         text,
         user_failure: failed,
+        below_floor: false,
     })
 }
