@@ -272,16 +272,18 @@ fn a_bad_level_of_detail_is_a_user_error() {
 }
 
 /// `.ci/run` lints before it tests (`cargo fmt --check`, then clippy on every target with
-/// warnings as errors) and then runs exactly the README's test command, as its last command.
+/// warnings as errors) and then runs exactly the README's test command, as its last command;
+/// that command (`tools/test-all.sh`) runs the Rust tests, then the Python package's tests.
 #[test]
 fn ci_lints_then_runs_the_readmes_test_command() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let test_cmd = readme
         .lines()
-        .find(|l| l.starts_with("cargo test") && l.contains("# the tests"))
+        .find(|l| l.contains("# the tests (what CI runs"))
         .and_then(|l| l.split('#').next())
         .map(str::trim)
         .expect("README's test command");
+    assert_eq!(test_cmd, "tools/test-all.sh", "README's test command");
     let ci = std::fs::read_to_string(root().join(".ci/run")).unwrap();
     let commands: Vec<&str> = ci
         .lines()
@@ -292,11 +294,26 @@ fn ci_lints_then_runs_the_readmes_test_command() {
         commands,
         [
             "cargo fmt --check",
-            "cargo clippy --all-targets -- -D warnings",
-            test_cmd
+            "cargo clippy --workspace --all-targets -- -D warnings",
         ],
         ".ci/run's cargo commands"
     );
+    let script = std::fs::read_to_string(root().join(test_cmd)).unwrap();
+    let steps: Vec<&str> = script
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.starts_with('#'))
+        .filter(|l| {
+            l.starts_with("cargo ") || l.contains("maturin develop") || l.contains("-m pytest")
+        })
+        .collect();
+    assert_eq!(steps.len(), 3, "{test_cmd}: {steps:?}");
+    assert_eq!(
+        steps[0], "cargo test --workspace",
+        "{test_cmd} runs cargo test first"
+    );
+    assert!(steps[1].contains("maturin develop"), "{steps:?}");
+    assert!(steps[2].ends_with("-m pytest -q python/tests"), "{steps:?}");
     assert_eq!(
         ci.lines()
             .map(str::trim)
