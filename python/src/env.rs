@@ -21,7 +21,7 @@ enum Pending {
     /// Set up, waiting for the choice; with its scene's index in the suite.
     Ready(Box<Episode>, usize),
     /// Ended at setup (no visible object, a layout without room): its record.
-    Finished(EpisodeRecord),
+    Finished(Box<EpisodeRecord>),
 }
 
 /// The native environment: a planned suite, a renderer, the scripted grasper and the
@@ -202,7 +202,7 @@ impl Env {
             Setup::Finished(rec) => {
                 out.set_item("finished", true)?;
                 out.set_item("objects", rec.candidates.len())?;
-                self.pending = Some(Pending::Finished(rec));
+                self.pending = Some(Pending::Finished(Box::new(rec)));
             }
         }
         Ok(out)
@@ -218,7 +218,7 @@ impl Env {
                      one step)",
                 ));
             }
-            Some(Pending::Finished(rec)) => rec,
+            Some(Pending::Finished(rec)) => *rec,
             Some(Pending::Ready(episode, scene_index)) => {
                 let robot = &self.suite.robots[scene_index];
                 episode.act(robot, &mut self.grasper, Ok(scores), 0.0)
