@@ -476,3 +476,134 @@ fn the_arm_is_drawn_with_its_visual_meshes() {
         "grey housings: {grey} of {robot_px} px"
     );
 }
+
+/// Intersection over union of two masks (255 = in).
+fn mask_iou(a: &image::GrayImage, b: &image::GrayImage) -> f64 {
+    let (mut both, mut any) = (0u64, 0u64);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        let (p, q) = (p.0[0] == 255, q.0[0] == 255);
+        both += u64::from(p && q);
+        any += u64::from(p || q);
+    }
+    if any == 0 {
+        1.0
+    } else {
+        both as f64 / any as f64
+    }
+}
+
+/// Mean absolute difference per channel, and the largest difference of the channel means.
+fn colour_difference(a: &image::RgbImage, b: &image::RgbImage) -> (f64, f64) {
+    let n = f64::from(a.width() * a.height());
+    let (mut abs, mut ma, mut mb) = (0.0, [0.0f64; 3], [0.0f64; 3]);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        for c in 0..3 {
+            let (x, y) = (f64::from(p.0[c]), f64::from(q.0[c]));
+            abs += (x - y).abs();
+            ma[c] += x;
+            mb[c] += y;
+        }
+    }
+    let shift = (0..3)
+        .map(|c| (ma[c] - mb[c]).abs() / n)
+        .fold(0.0, f64::max);
+    (abs / (3.0 * n), shift)
+}
+
+/// Crops drawn directly as sub-frustum views (`Renderer::render_crops`, what `bench` uses)
+/// against crops cut from the full frame (`render_with_crops`), on default-suite scenes with
+/// the real scans, in both crop modes: the same objects, boxes and pixel counts, and images
+/// and masks that differ by their resampling only.
+#[test]
+fn crops_drawn_directly_match_crops_cut_from_the_frame() {
+    if !have_adapter() {
+        return;
+    }
+    let mut lib = assets::ObjectLibrary::bundled().unwrap();
+    lib.use_scans(&common::ycb_assets()).unwrap();
+    let (mut worst_iou, mut worst_abs, mut worst_shift) = (1.0f64, 0.0f64, 0.0f64);
+    let mut compared = 0;
+    for scene in ["scenes/reference.toml", "scenes/kitchen_counter.toml"] {
+        let path = common::root().join(scene);
+        let mut p = handme::render::perf::PerfScene::load_with_library(
+            &path,
+            RenderConfig::default(),
+            &lib,
+        )
+        .unwrap();
+        // The default settings in both modes, and the benchmark's (64 px, masked, 8%).
+        let configs = [
+            (handme::render::CropMode::Context, 96, 0.1),
+            (handme::render::CropMode::Masked, 96, 0.1),
+            (handme::render::CropMode::Masked, 64, 0.08),
+        ];
+        for (mode, size_px, margin_fraction) in configs {
+            let cfg = handme::render::CropConfig {
+                mode,
+                size_px,
+                margin_fraction,
+                ..Default::default()
+            };
+            let (_, cut) = p
+                .renderer
+                .render_with_crops(&p.scene, &p.camera, &cfg)
+                .unwrap();
+            let direct = p.renderer.render_crops(&p.scene, &p.camera, &cfg).unwrap();
+            let ids =
+                |c: &[handme::render::Crop]| c.iter().map(|c| c.instance_id).collect::<Vec<_>>();
+            assert_eq!(ids(&cut), ids(&direct), "{scene}: the same objects");
+            for (a, b) in cut.iter().zip(&direct) {
+                let what = format!("{scene} {mode:?} {size_px} px object {}", a.instance_id);
+                let near = |x: u64, y: u64| x.abs_diff(y) as f64 <= 2.0 + 0.005 * x as f64;
+                assert!(
+                    near(a.visible_px, b.visible_px),
+                    "{what}: visible {} vs {}",
+                    a.visible_px,
+                    b.visible_px
+                );
+                assert!(
+                    near(a.unoccluded_px, b.unoccluded_px),
+                    "{what}: unoccluded {} vs {}",
+                    a.unoccluded_px,
+                    b.unoccluded_px
+                );
+                assert_eq!(a.flagged_low_visibility, b.flagged_low_visibility, "{what}");
+                match (a.box_px, b.box_px) {
+                    (None, None) => continue,
+                    (Some(x), Some(y)) => assert!(
+                        x.iter().zip(&y).all(|(p, q)| p.abs_diff(*q) <= 1),
+                        "{what}: box {x:?} vs {y:?}"
+                    ),
+                    other => panic!("{what}: boxes {other:?}"),
+                }
+                let (ia, ib) = (a.image.as_ref().unwrap(), b.image.as_ref().unwrap());
+                assert_eq!(ia.dimensions(), ib.dimensions(), "{what}");
+                let iou = mask_iou(a.mask.as_ref().unwrap(), b.mask.as_ref().unwrap());
+                let (abs, shift) = colour_difference(ia, ib);
+                eprintln!(
+                    "{what}: box {:?} iou {iou:.3} abs {abs:.2} shift {shift:.2}",
+                    a.box_px
+                );
+                worst_iou = worst_iou.min(iou);
+                worst_abs = worst_abs.max(abs);
+                worst_shift = worst_shift.max(shift);
+                compared += 1;
+            }
+        }
+    }
+    eprintln!(
+        "{compared} crops: worst mask IoU {worst_iou:.3}, colour {worst_abs:.2} levels, mean shift {worst_shift:.2}"
+    );
+    assert!(compared >= 8, "{compared} crops compared");
+    // Measured on lavapipe (2026-12-18): IoU >= 0.909, colour <= 5.4 levels a pixel, channel
+    // means <= 2.9 levels apart (small crops, drawn at 96 px instead of upsampled, differ most).
+    assert!(worst_iou >= 0.85, "a mask IoU of {worst_iou}");
+    assert!(
+        worst_abs <= 8.0,
+        "colour differs by {worst_abs} levels a pixel"
+    );
+    assert!(
+        worst_shift <= 4.0,
+        "a channel mean moved by {worst_shift} levels"
+    );
+}

@@ -534,7 +534,7 @@ pub fn run_episode(
     let rendered = meshes.and_then(|m| {
         let draw = m.render_scene(&world);
         renderer
-            .render_with_crops(&draw, &camera, &ctx.crop)
+            .render_observation(&draw, &camera, &ctx.crop, ctx.keep_frames)
             .map(|(f, c)| (m, f, c))
     });
     renderer.truncate_meshes(mesh_mark);
@@ -608,7 +608,7 @@ pub fn run_episode(
         records.push(rec);
     }
     let (mut rgb_png, mut depth_png) = (None, None);
-    if ctx.keep_frames {
+    if let Some(frame) = &frame {
         let p = dir.join("rgb.png");
         frame
             .rgb

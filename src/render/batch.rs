@@ -163,6 +163,8 @@ impl Renderer {
                             shadow_tile,
                             shadow_tile,
                         ],
+                        mask: None,
+                        coarse: false,
                     }
                 })
                 .collect();

@@ -157,6 +157,29 @@ impl Camera {
             .project(&(self.world_from_camera.inverse() * p_world))
     }
 
+    /// The same camera seeing only a window of its image: `window_px = [x, y, w, h]` in
+    /// pixel cells (pixel `i` covers `[i, i + 1)`; the window may reach past the image), drawn
+    /// into `width_px x height_px` pixels (an off-centre sub-frustum; the window is scaled to
+    /// fill them). A point at pixel `(u, v)` of this camera's image is at
+    /// `(x + (u + 0.5) w / width_px - 0.5, ...)` of the original's.
+    pub fn sub_view(&self, window_px: [f64; 4], width_px: u32, height_px: u32) -> Self {
+        let i = &self.intrinsics;
+        let [x, y, w, h] = window_px;
+        let sx = f64::from(width_px) / w;
+        let sy = f64::from(height_px) / h;
+        Self {
+            intrinsics: Intrinsics {
+                fx_px: i.fx_px * sx,
+                fy_px: i.fy_px * sy,
+                cx_px: (i.cx_px + 0.5 - x) * sx - 0.5,
+                cy_px: (i.cy_px + 0.5 - y) * sy - 0.5,
+                width_px,
+                height_px,
+            },
+            world_from_camera: self.world_from_camera,
+        }
+    }
+
     /// Clip-from-world matrix for the given depth range.
     pub(crate) fn clip_from_world(&self, near_m: f64, far_m: f64) -> Matrix4<f64> {
         self.intrinsics.clip_from_camera(near_m, far_m)
@@ -226,6 +249,31 @@ mod tests {
             let back = near * far / (far - z * (far - near));
             assert!((back - q.z).abs() < 1e-9, "{back} vs {}", q.z);
         }
+    }
+
+    #[test]
+    fn a_sub_view_sees_its_window_of_the_image() {
+        let cam = Camera {
+            intrinsics: intr(),
+            world_from_camera: Isometry3::identity(),
+        };
+        // A 40x40 window at (100, 60) drawn at 96x96.
+        let sub = cam.sub_view([100.0, 60.0, 40.0, 40.0], 96, 96);
+        let s = 40.0 / 96.0;
+        for p in [Point3::new(-0.4, -0.3, 1.0), Point3::new(-0.35, -0.28, 1.2)] {
+            let full = cam.intrinsics.project(&p).unwrap();
+            let part = sub.intrinsics.project(&p).unwrap();
+            let back = [
+                100.0 + (part[0] + 0.5) * s - 0.5,
+                60.0 + (part[1] + 0.5) * s - 0.5,
+            ];
+            assert!((back[0] - full[0]).abs() < 1e-9 && (back[1] - full[1]).abs() < 1e-9);
+        }
+        // At scale 1 a window is an integer shift of the image.
+        let shifted = cam.sub_view([10.0, 20.0, 64.0, 48.0], 64, 48);
+        assert!((shifted.intrinsics.cx_px - (intr().cx_px - 10.0)).abs() < 1e-12);
+        assert!((shifted.intrinsics.cy_px - (intr().cy_px - 20.0)).abs() < 1e-12);
+        assert_eq!(shifted.intrinsics.fx_px, intr().fx_px);
     }
 
     #[test]

@@ -77,14 +77,8 @@ pub struct Crop {
     pub flagged_low_visibility: bool,
 }
 
-/// Crops for every object id (`>= FIRST_OBJECT_ID`) in `unoccluded_px` or visible in the
-/// frame, sorted by id. `unoccluded_px` comes from
-/// [`super::Renderer::unoccluded_pixel_counts`]; an id missing there counts as unoccluded.
-pub fn crops_from_frame(
-    frame: &Frame,
-    unoccluded_px: &BTreeMap<u32, u64>,
-    config: &CropConfig,
-) -> Result<Vec<Crop>, RenderError> {
+/// Why `config` cannot make crops, if it cannot.
+pub(crate) fn check_config(config: &CropConfig) -> Result<(), RenderError> {
     if config.size_px == 0 {
         return Err(RenderError::InvalidInput {
             field: "CropConfig.size_px".into(),
@@ -99,6 +93,45 @@ pub fn crops_from_frame(
             expected: "finite and >= 0".into(),
         });
     }
+    Ok(())
+}
+
+/// The crop square `[x_min, y_min, side]` in frame pixels of a mask box `[x0, y0, x1, y1]`
+/// (inclusive): the box grown by the margin on each side and made square about its centre.
+pub(crate) fn crop_square(b: [u32; 4], c: &CropConfig) -> [i64; 3] {
+    let bw = f64::from(b[2] - b[0] + 1);
+    let bh = f64::from(b[3] - b[1] + 1);
+    let side = (bw.max(bh) * (1.0 + 2.0 * c.margin_fraction))
+        .ceil()
+        .max(1.0) as i64;
+    let cx = f64::from(b[0] + b[2] + 1) * 0.5;
+    let cy = f64::from(b[1] + b[3] + 1) * 0.5;
+    let x0 = (cx - side as f64 * 0.5).round() as i64;
+    let y0 = (cy - side as f64 * 0.5).round() as i64;
+    [x0, y0, side]
+}
+
+/// The visibility figures of a crop: occluded fraction and the low-visibility flag.
+pub(crate) fn visibility(visible: u64, unoccluded: u64, config: &CropConfig) -> (f64, bool) {
+    let occluded_fraction = if unoccluded == 0 {
+        1.0
+    } else {
+        (1.0 - visible as f64 / unoccluded as f64).clamp(0.0, 1.0)
+    };
+    let flagged =
+        visible < config.min_visible_px || occluded_fraction > config.max_occluded_fraction;
+    (occluded_fraction, flagged)
+}
+
+/// Crops for every object id (`>= FIRST_OBJECT_ID`) in `unoccluded_px` or visible in the
+/// frame, sorted by id. `unoccluded_px` comes from
+/// [`super::Renderer::unoccluded_pixel_counts`]; an id missing there counts as unoccluded.
+pub fn crops_from_frame(
+    frame: &Frame,
+    unoccluded_px: &BTreeMap<u32, u64>,
+    config: &CropConfig,
+) -> Result<Vec<Crop>, RenderError> {
+    check_config(config)?;
     // One scan: pixel counts and boxes per id.
     let mut stats: BTreeMap<u32, (u64, [u32; 4])> = BTreeMap::new();
     let w = frame.width;
@@ -127,13 +160,7 @@ pub fn crops_from_frame(
                 None => (0, None),
             };
             let unoccluded = unoccluded_px.get(&id).copied().unwrap_or(visible);
-            let occluded_fraction = if unoccluded == 0 {
-                1.0
-            } else {
-                (1.0 - visible as f64 / unoccluded as f64).clamp(0.0, 1.0)
-            };
-            let flagged =
-                visible < config.min_visible_px || occluded_fraction > config.max_occluded_fraction;
+            let (occluded_fraction, flagged) = visibility(visible, unoccluded, config);
             let (image, mask, box_px) = match bbox {
                 Some(b) => {
                     let (img, mask, bx) = cut(frame, id, b, config);
@@ -156,15 +183,7 @@ pub fn crops_from_frame(
 }
 
 fn cut(frame: &Frame, id: u32, b: [u32; 4], c: &CropConfig) -> (RgbImage, GrayImage, [i64; 3]) {
-    let bw = f64::from(b[2] - b[0] + 1);
-    let bh = f64::from(b[3] - b[1] + 1);
-    let side = (bw.max(bh) * (1.0 + 2.0 * c.margin_fraction))
-        .ceil()
-        .max(1.0) as i64;
-    let cx = f64::from(b[0] + b[2] + 1) * 0.5;
-    let cy = f64::from(b[1] + b[3] + 1) * 0.5;
-    let x0 = (cx - side as f64 * 0.5).round() as i64;
-    let y0 = (cy - side as f64 * 0.5).round() as i64;
+    let [x0, y0, side] = crop_square(b, c);
     let grey = Rgb([c.background_grey; 3]);
     let s = side as u32;
     let mut region = RgbImage::from_pixel(s, s, grey);

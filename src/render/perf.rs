@@ -30,24 +30,44 @@ pub fn render_fps(
     Ok(f64::from(frames) / t.elapsed().as_secs_f64())
 }
 
-/// Object crops per second end to end: each round renders the frame, counts every object's
-/// unoccluded pixels and cuts the crops ([`Renderer::render_with_crops`]); `rounds` rounds
-/// after one warm-up round.
+/// How [`crops_per_s`] makes crops.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CropPath {
+    /// Each crop drawn as its own sub-frustum view ([`Renderer::render_crops`], what `bench`
+    /// does).
+    Direct,
+    /// The frame drawn and the crops cut from it ([`Renderer::render_with_crops`]).
+    FromFrame,
+}
+
+/// Object crops per second end to end (visibility counts included) over `rounds` rounds
+/// after one warm-up round, and the median wall time of a round in seconds.
 pub fn crops_per_s(
     renderer: &mut Renderer,
     scene: &RenderScene,
     camera: &Camera,
     config: &CropConfig,
     rounds: u32,
-) -> Result<f64, RenderError> {
+    path: CropPath,
+) -> Result<(f64, f64), RenderError> {
+    let round = |r: &mut Renderer| match path {
+        CropPath::Direct => r.render_crops(scene, camera, config).map(|c| c.len()),
+        CropPath::FromFrame => r
+            .render_with_crops(scene, camera, config)
+            .map(|(_, c)| c.len()),
+    };
     let rounds = rounds.max(1);
-    renderer.render_with_crops(scene, camera, config)?;
-    let t = Instant::now();
+    round(renderer)?;
     let mut crops = 0usize;
+    let mut times = Vec::with_capacity(rounds as usize);
     for _ in 0..rounds {
-        crops += renderer.render_with_crops(scene, camera, config)?.1.len();
+        let t = Instant::now();
+        crops += round(renderer)?;
+        times.push(t.elapsed().as_secs_f64());
     }
-    Ok(crops as f64 / t.elapsed().as_secs_f64())
+    let total: f64 = times.iter().sum();
+    times.sort_by(f64::total_cmp);
+    Ok((crops as f64 / total, times[times.len() / 2]))
 }
 
 /// The render figures of one scene.
@@ -58,8 +78,13 @@ pub struct RenderPerf {
     /// Frames per second of the same camera and targets with nothing drawn: clears, resolves,
     /// copies and readback only, the most [`Self::render_fps`] could reach on this adapter.
     pub empty_fps: f64,
-    /// Crops per second, see [`crops_per_s`].
+    /// Crops per second drawn directly as sub-frustum views (what `bench` does), see
+    /// [`crops_per_s`].
     pub crops_per_s: f64,
+    /// Median wall time of one scene's crop views (visibility tiles and crops), seconds.
+    pub crop_views_s: f64,
+    /// Crops per second cut from a drawn frame (the way before crop views).
+    pub frame_crops_per_s: f64,
     /// Image width (px).
     pub width: u32,
     /// Image height (px).
@@ -88,6 +113,8 @@ impl RenderPerf {
             "render_width": self.width,
             "render_height": self.height,
             "crops_per_s": self.crops_per_s,
+            "render_crop_views_ms": self.crop_views_s * 1e3,
+            "frame_crops_per_s": self.frame_crops_per_s,
             "render_items": self.items,
             "render_triangles": self.triangles,
             "render_source_triangles": self.source_triangles,
@@ -185,17 +212,24 @@ impl PerfScene {
             lighting: self.scene.lighting,
         };
         let empty_fps = render_fps(&mut self.renderer, &nothing, &self.camera, frames)?;
-        let cps = crops_per_s(
-            &mut self.renderer,
-            &self.scene,
-            &self.camera,
-            &CropConfig::default(),
-            rounds,
-        )?;
+        let crops = |r: &mut Renderer, path| {
+            crops_per_s(
+                r,
+                &self.scene,
+                &self.camera,
+                &CropConfig::default(),
+                rounds,
+                path,
+            )
+        };
+        let (cps, crop_views_s) = crops(&mut self.renderer, CropPath::Direct)?;
+        let (frame_cps, _) = crops(&mut self.renderer, CropPath::FromFrame)?;
         Ok(RenderPerf {
             render_fps: fps,
             empty_fps,
             crops_per_s: cps,
+            crop_views_s,
+            frame_crops_per_s: frame_cps,
             width: self.camera.intrinsics.width_px,
             height: self.camera.intrinsics.height_px,
             items: self.scene.items.len(),

@@ -14,6 +14,7 @@ use super::frame::Frame;
 use super::scene::{DrawItem, Lighting, RenderScene};
 use crate::assets::Texture;
 
+mod crop_views;
 mod meshes;
 mod passes;
 mod pipelines;
@@ -108,6 +109,12 @@ pub(crate) struct View<'a> {
     pub viewport: [u32; 4],
     /// `x, y, w, h` in shadow-atlas texels.
     pub shadow_tile: [u32; 4],
+    /// Which of `items` the camera passes draw (`None`: all); the shadow pass and its fit
+    /// always take all of them, so views that differ only here share one shadow map.
+    pub mask: Option<&'a [bool]>,
+    /// The camera passes draw the shadow pass's (coarser) level of detail: for views whose
+    /// pixels are larger than it makes any difference ([`RenderConfig::shadow_lod_error_m`]).
+    pub coarse: bool,
 }
 
 /// An offscreen renderer on one device. Upload meshes once, then render many frames.
@@ -277,6 +284,8 @@ impl Renderer {
             lighting: &scene.lighting,
             viewport: [0, 0, w, h],
             shadow_tile: [0, 0, s, s],
+            mask: None,
+            coarse: false,
         };
         self.render_views(w, h, &[view])
     }

@@ -239,6 +239,8 @@ impl Renderer {
         kind: DrawPass,
         filter_id: Option<(u32, &[DrawItem])>,
         exclude: bool,
+        mask: Option<&[bool]>,
+        coarse: bool,
     ) {
         pass.set_bind_group(0, &self.frame_bg, &[plan.frame_offset]);
         // With materials, the main pipeline follows the mesh's texture (set when it changes).
@@ -248,6 +250,9 @@ impl Renderer {
             if let Some((id, items)) = filter_id
                 && (items[item].instance_id == id) == exclude
             {
+                continue;
+            }
+            if mask.is_some_and(|m| !m[item]) {
                 continue;
             }
             let m = &self.meshes[mesh];
@@ -267,6 +272,7 @@ impl Renderer {
             pass.set_index_buffer(m.index.slice(..), wgpu::IndexFormat::Uint32);
             let range = match kind {
                 DrawPass::Shadow => m.shadow_indices.clone(),
+                DrawPass::Shaded | DrawPass::Ids if coarse => m.shadow_indices.clone(),
                 DrawPass::Shaded | DrawPass::Ids => 0..m.index_count,
             };
             pass.draw_indexed(range, 0, 0..1);
@@ -299,10 +305,21 @@ impl Renderer {
             ..Default::default()
         });
         pass.set_pipeline(&self.shadow_pipeline);
+        // Views with the same items, light and shadow tile (crop views of one scene) have the
+        // same shadow map: it is drawn once.
+        let mut drawn: Option<&View<'_>> = None;
         for (v, plan) in views.iter().zip(plans) {
             if !v.lighting.shadows {
                 continue;
             }
+            if drawn.is_some_and(|d| {
+                std::ptr::eq(d.items, v.items)
+                    && d.lighting == v.lighting
+                    && d.shadow_tile == v.shadow_tile
+            }) {
+                continue;
+            }
+            drawn = Some(v);
             let [x, y, w, h] = v.shadow_tile;
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
@@ -313,6 +330,8 @@ impl Renderer {
                 DrawPass::Shadow,
                 Some((ID_FLOOR, v.items)),
                 true,
+                None,
+                false,
             );
         }
     }
@@ -375,7 +394,53 @@ impl Renderer {
             let [x, y, w, h] = v.viewport;
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
-            self.draw_list(&mut pass, plan, DrawPass::Shaded, None, false);
+            self.draw_list(
+                &mut pass,
+                plan,
+                DrawPass::Shaded,
+                None,
+                false,
+                v.mask,
+                v.coarse,
+            );
+        }
+    }
+
+    /// One id-only pass over several views (each in its viewport, drawing its masked items).
+    pub(super) fn encode_id_views(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        t: &Targets,
+        views: &[View<'_>],
+        plans: &[ViewPlan],
+    ) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("id views"),
+            color_attachments: &[cleared(t.id_ms.as_ref().unwrap_or(&t.id_view))],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &t.depth_ms,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            ..Default::default()
+        });
+        pass.set_pipeline(&self.id_pipeline);
+        for (v, plan) in views.iter().zip(plans) {
+            let [x, y, w, h] = v.viewport;
+            pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
+            pass.set_scissor_rect(x, y, w, h);
+            self.draw_list(
+                &mut pass,
+                plan,
+                DrawPass::Ids,
+                None,
+                false,
+                v.mask,
+                v.coarse,
+            );
         }
     }
 
@@ -411,6 +476,8 @@ impl Renderer {
             plan,
             DrawPass::Ids,
             Some((id, view.items)),
+            false,
+            None,
             false,
         );
     }

@@ -152,7 +152,7 @@ impl Targets {
 }
 
 impl Renderer {
-    /// Makes the target of this size (at most four sizes are kept), or says why not.
+    /// Makes the target of this size (at most eight sizes are kept: the frame, and the atlases of crop views), or says why not.
     pub(crate) fn ensure_targets(&mut self, width: u32, height: u32) -> Result<(), RenderError> {
         let max = self.gpu.device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
@@ -165,7 +165,7 @@ impl Renderer {
         if self.targets.contains_key(&(width, height)) {
             return Ok(());
         }
-        if self.targets.len() >= 4 {
+        if self.targets.len() >= 8 {
             self.targets.clear();
         }
         let t = Targets::new(

@@ -58,6 +58,8 @@ impl Renderer {
             lighting: &scene.lighting,
             viewport: [0, 0, w, h],
             shadow_tile: [0, 0, s, s],
+            mask: None,
+            coarse: false,
         };
         let plans = self.prepare(std::slice::from_ref(&view));
         // Only each object's projected bounds are drawn, resolved, copied and counted; the
@@ -137,28 +139,22 @@ impl Renderer {
     /// The pixel rectangle `x, y, w, h` that bounds the projection of the items with `id`
     /// (from their world AABB corners, one pixel of slack), the whole image when a corner is
     /// not in front of the near plane, `None` when it lies outside the image.
-    fn screen_rect(&self, camera: &Camera, items: &[DrawItem], id: u32) -> Option<[u32; 4]> {
+    pub(super) fn screen_rect(
+        &self,
+        camera: &Camera,
+        items: &[DrawItem],
+        id: u32,
+    ) -> Option<[u32; 4]> {
         let i = &camera.intrinsics;
         let (w, h) = (i.width_px, i.height_px);
-        let camera_from_world = camera.world_from_camera.inverse();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for it in items.iter().filter(|it| it.instance_id == id) {
-            let (a, b) = self.meshes[it.mesh.0 as usize].aabb_m;
-            for k in 0..8 {
-                let c = Point3::new(
-                    f64::from(if k & 1 == 0 { a[0] } else { b[0] }),
-                    f64::from(if k & 2 == 0 { a[1] } else { b[1] }),
-                    f64::from(if k & 4 == 0 { a[2] } else { b[2] }),
-                ) * it.scale;
-                let p = camera_from_world * (it.world_from_mesh * c);
-                if p.z <= self.config.near_m {
-                    return Some([0, 0, w, h]);
-                }
-                let uv = [i.fx_px * p.x / p.z + i.cx_px, i.fy_px * p.y / p.z + i.cy_px];
-                for a in 0..2 {
-                    lo[a] = lo[a].min(uv[a]);
-                    hi[a] = hi[a].max(uv[a]);
-                }
+            let Some(b) = self.item_bounds_px(camera, it) else {
+                return Some([0, 0, w, h]);
+            };
+            for a in 0..2 {
+                lo[a] = lo[a].min(b[a]);
+                hi[a] = hi[a].max(b[a + 2]);
             }
         }
         let x0 = (lo[0] - 1.0).floor().max(0.0);
@@ -166,5 +162,37 @@ impl Renderer {
         let x1 = (hi[0] + 2.0).ceil().min(f64::from(w));
         let y1 = (hi[1] + 2.0).ceil().min(f64::from(h));
         (x1 > x0 && y1 > y0).then_some([x0 as u32, y0 as u32, (x1 - x0) as u32, (y1 - y0) as u32])
+    }
+
+    /// The projection of an item's world AABB corners, `[u_min, v_min, u_max, v_max]` in
+    /// pixels (OpenCV, not clipped to the image), `None` when a corner is not in front of the
+    /// near plane.
+    pub(super) fn item_bounds_px(&self, camera: &Camera, it: &DrawItem) -> Option<[f64; 4]> {
+        let i = &camera.intrinsics;
+        let camera_from_world = camera.world_from_camera.inverse();
+        let (a, b) = self.meshes[it.mesh.0 as usize].aabb_m;
+        let mut out = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for k in 0..8 {
+            let c = Point3::new(
+                f64::from(if k & 1 == 0 { a[0] } else { b[0] }),
+                f64::from(if k & 2 == 0 { a[1] } else { b[1] }),
+                f64::from(if k & 4 == 0 { a[2] } else { b[2] }),
+            ) * it.scale;
+            let p = camera_from_world * (it.world_from_mesh * c);
+            if p.z <= self.config.near_m {
+                return None;
+            }
+            let uv = [i.fx_px * p.x / p.z + i.cx_px, i.fy_px * p.y / p.z + i.cy_px];
+            for a in 0..2 {
+                out[a] = out[a].min(uv[a]);
+                out[a + 2] = out[a + 2].max(uv[a]);
+            }
+        }
+        Some(out)
     }
 }
