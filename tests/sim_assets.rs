@@ -664,3 +664,53 @@ fn scan_footprints_are_centred_on_the_scans() {
         }
     }
 }
+
+/// Settling since 2026-12-18 (objects dropped touching the table, at rest after 0.05 s and a
+/// 0.025 s run) against the settling before (a 3 mm drop, 0.1 s and 0.05 s): over every
+/// default-suite episode at seeds 0-2, no layout fails to build that built before, and the
+/// settling takes fewer steps. Prints both step counts.
+#[test]
+#[ignore = "slow: builds every default-suite episode's world twice at three seeds; run explicitly"]
+fn faster_settling_fails_no_layout_that_built_before() {
+    let mut lib = lib();
+    lib.use_scans(&common::ycb_assets()).unwrap();
+    let before = WorldConfig {
+        drop_height_m: 0.003,
+        settle_min_s: 0.1,
+        settle_rest_run_s: 0.05,
+        ..WorldConfig::default()
+    };
+    let (mut steps_now, mut steps_before, mut episodes) = (0u64, 0u64, 0usize);
+    let mut newly_failed = Vec::new();
+    for seed in 0..3 {
+        let mut cfg = handme::bench::BenchConfig::defaults(std::env::temp_dir()).unwrap();
+        cfg.seed = seed;
+        let suite = handme::bench::load_suite(&cfg, &lib).unwrap();
+        for spec in &suite.episodes {
+            let scene = handme::bench::episode_scene(&suite.scenes[spec.scene_index], spec);
+            let now = World::from_scene(&scene, &lib, spec.seed, WorldConfig::default());
+            let old = World::from_scene(&scene, &lib, spec.seed, before.clone());
+            match (&now, &old) {
+                (Ok((w, _)), Ok((o, _))) => {
+                    steps_now += w.steps();
+                    steps_before += o.steps();
+                    episodes += 1;
+                }
+                (Err(e), Ok(_)) => {
+                    newly_failed.push(format!("seed {seed} {}: {e}", spec.episode_id))
+                }
+                _ => {}
+            }
+        }
+    }
+    println!(
+        "{episodes} layouts built both ways: {:.1} settle steps now, {:.1} before (means)",
+        steps_now as f64 / episodes as f64,
+        steps_before as f64 / episodes as f64
+    );
+    assert!(newly_failed.is_empty(), "{newly_failed:#?}");
+    assert!(
+        steps_now < steps_before,
+        "{steps_now} vs {steps_before} steps"
+    );
+}

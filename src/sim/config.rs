@@ -86,7 +86,8 @@ pub struct WorldConfig {
     /// (default: 0.002).
     pub penetration_tolerance_m: f64,
     /// Height of an object's lowest point above the table top when it is dropped (m)
-    /// (default: 0.003).
+    /// (default: 0: touching, so no impact sinks it into the soft contact, which then takes
+    /// about 0.3 s to push it back out to rest).
     pub drop_height_m: f64,
     /// Linear speed under which an object is at rest (m/s) (default: 0.005).
     pub rest_linear_speed_m_s: f64,
@@ -94,6 +95,11 @@ pub struct WorldConfig {
     pub rest_angular_speed_rad_s: f64,
     /// Longest settling per placement try (s) (default: 2.0).
     pub settle_time_cap_s: f64,
+    /// Shortest settling per placement try (s) (default: 0.05).
+    pub settle_min_s: f64,
+    /// Settling ends once every new object has been at rest this long without a break (s)
+    /// (default: 0.025, six steps of 1/240 s).
+    pub settle_rest_run_s: f64,
     /// Tilt of an object's z axis from its spawn orientation beyond which it has tipped over
     /// (rad) (default: 0.35).
     pub max_tilt_rad: f64,
@@ -130,10 +136,12 @@ impl Default for WorldConfig {
             max_angular_speed_rad_s: 200.0,
             flange_link: crate::assets::FLANGE_LINK.to_string(),
             penetration_tolerance_m: 0.002,
-            drop_height_m: 0.003,
+            drop_height_m: 0.0,
             rest_linear_speed_m_s: 0.005,
             rest_angular_speed_rad_s: 0.05,
             settle_time_cap_s: 2.0,
+            settle_min_s: 0.05,
+            settle_rest_run_s: 0.025,
             max_tilt_rad: 0.35,
             placement_tries: 5,
         }

@@ -149,12 +149,13 @@ impl World {
         })
     }
 
-    /// Steps until every object of `objects` is at rest for a run of steps after a short
-    /// minimum, or the settle time cap.
+    /// Steps until every object of `objects` is at rest for a run of steps
+    /// ([`crate::sim::WorldConfig::settle_rest_run_s`]) after a short minimum
+    /// ([`crate::sim::WorldConfig::settle_min_s`]), or the settle time cap.
     pub(super) fn settle(&mut self, objects: &[usize]) -> Result<(), SimError> {
         let dt = self.config.dt_s;
-        let min_steps = (0.1 / dt).ceil() as usize;
-        let rest_run = (0.05 / dt).ceil() as usize;
+        let min_steps = (self.config.settle_min_s / dt).ceil() as usize;
+        let rest_run = ((self.config.settle_rest_run_s / dt).ceil() as usize).max(1);
         let cap = (self.config.settle_time_cap_s / dt).ceil() as usize;
         let mut run = 0;
         for s in 0..cap.max(min_steps) {

@@ -136,6 +136,8 @@ fn validate_config(c: &WorldConfig) -> Result<(), SimError> {
         ("joint_damping", c.joint_damping),
         ("drop_height_m", c.drop_height_m),
         ("max_tilt_rad", c.max_tilt_rad),
+        ("settle_min_s", c.settle_min_s),
+        ("settle_rest_run_s", c.settle_rest_run_s),
     ] {
         if !nonneg(v) {
             return Err(setting(w, f, v, ">= 0"));
