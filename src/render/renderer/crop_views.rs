@@ -105,11 +105,6 @@ impl Renderer {
             .iter()
             .map(|it| self.item_bounds_px(camera, it))
             .collect();
-        // Metres per frame pixel at each object's nearest point.
-        let m_per_px: Vec<f64> = ids
-            .iter()
-            .map(|&id| self.nearest_z_m(camera, &scene.items, id) / camera.intrinsics.fx_px)
-            .collect();
         let Some(vis) = self.id_tiles(scene, camera, &ids, &bounds)? else {
             // The tiles do not fit one target (objects filling the view): cut the frame.
             return self
@@ -120,8 +115,7 @@ impl Renderer {
             .iter()
             .map(|v| v.bbox.map(|b| crops::crop_square(b, config)))
             .collect();
-        let mut images =
-            self.crop_tiles(scene, camera, &ids, &squares, &bounds, &m_per_px, config)?;
+        let mut images = self.crop_tiles(scene, camera, &ids, &squares, &bounds, config)?;
         Ok(ids
             .iter()
             .zip(vis)
@@ -296,10 +290,14 @@ impl Renderer {
         ids: &[u32],
         squares: &[Option<[i64; 3]>],
         bounds: &[Option<[f64; 4]>],
-        m_per_px: &[f64],
         config: &CropConfig,
     ) -> Result<Vec<Option<(RgbImage, GrayImage)>>, RenderError> {
         let n = config.size_px;
+        // Metres per frame pixel at each object's nearest point.
+        let m_per_px: Vec<f64> = ids
+            .iter()
+            .map(|&id| self.nearest_z_m(camera, &scene.items, id) / camera.intrinsics.fx_px)
+            .collect();
         let mut out = vec![None; squares.len()];
         let todo: Vec<(usize, [i64; 3])> = squares
             .iter()

@@ -39,6 +39,24 @@ pub(crate) struct ViewPlan {
     draws: Vec<(u32, usize, usize)>,
 }
 
+/// Which items of a view the camera passes draw, and at which level of detail.
+#[derive(Clone, Copy, Debug, Default)]
+struct Select<'a> {
+    /// Per item, whether it is drawn (`None`: all).
+    mask: Option<&'a [bool]>,
+    /// The shadow pass's coarser level of detail.
+    coarse: bool,
+}
+
+impl<'a> Select<'a> {
+    fn of(view: &View<'a>) -> Self {
+        Self {
+            mask: view.mask,
+            coarse: view.coarse,
+        }
+    }
+}
+
 /// What a [`Renderer::draw_list`] call draws for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum DrawPass {
@@ -239,9 +257,9 @@ impl Renderer {
         kind: DrawPass,
         filter_id: Option<(u32, &[DrawItem])>,
         exclude: bool,
-        mask: Option<&[bool]>,
-        coarse: bool,
+        select: Select<'_>,
     ) {
+        let Select { mask, coarse } = select;
         pass.set_bind_group(0, &self.frame_bg, &[plan.frame_offset]);
         // With materials, the main pipeline follows the mesh's texture (set when it changes).
         let mut textured = None;
@@ -330,8 +348,7 @@ impl Renderer {
                 DrawPass::Shadow,
                 Some((ID_FLOOR, v.items)),
                 true,
-                None,
-                false,
+                Select::default(),
             );
         }
     }
@@ -400,8 +417,7 @@ impl Renderer {
                 DrawPass::Shaded,
                 None,
                 false,
-                v.mask,
-                v.coarse,
+                Select::of(v),
             );
         }
     }
@@ -432,15 +448,7 @@ impl Renderer {
             let [x, y, w, h] = v.viewport;
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
-            self.draw_list(
-                &mut pass,
-                plan,
-                DrawPass::Ids,
-                None,
-                false,
-                v.mask,
-                v.coarse,
-            );
+            self.draw_list(&mut pass, plan, DrawPass::Ids, None, false, Select::of(v));
         }
     }
 
@@ -477,8 +485,7 @@ impl Renderer {
             DrawPass::Ids,
             Some((id, view.items)),
             false,
-            None,
-            false,
+            Select::default(),
         );
     }
 
