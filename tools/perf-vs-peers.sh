@@ -19,6 +19,9 @@ for i in $(seq "$rounds"); do
   # see src/main.rs), so the allocator is not what the ratio measures.
   echo "{\"round\": $i, \"who\": \"pybullet-egl-kept-malloc\", \"result\": $(MALLOC_MMAP_THRESHOLD_=67108864 MALLOC_TRIM_THRESHOLD_=268435456 python "$peers/pybullet_scene.py" --frames 5 --egl | grep "^{\"peer")}"
   echo "{\"round\": $i, \"who\": \"mujoco\", \"result\": $(MUJOCO_GL=egl python "$peers/mujoco_scene.py")}"
+  # Like for like with objects awake: MuJoCo never sleeps; PyBullet with sleeping disabled on
+  # every body (tools/pybullet-awake.py); handme's physics_awake_steps_per_s has sleeping off.
+  echo "{\"round\": $i, \"who\": \"pybullet-awake\", \"result\": $(python tools/pybullet-awake.py "$peers/pybullet_scene.py" --frames 1)}"
   # handme's procedural objects (--proxies); the bundled YCB scans are the default, below.
   echo "{\"round\": $i, \"who\": \"handme\", \"result\": $("$bin" perf --json --episodes 0 --proxies)}"
   # Like for like: PyBullet renders without MSAA, and the peers draw the real YCB meshes.

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use serde_json::json;
 
 use handme::bench;
+use handme::grasp;
 use handme::render::{self, RenderConfig};
 use handme::scene;
 use handme::sim;
@@ -14,6 +15,32 @@ use super::{CliError, Outcome};
 /// The bundled reference scene.
 pub fn reference_scene() -> Result<PathBuf, CliError> {
     handme::data::data_path("scenes/reference.toml").map_err(CliError::user)
+}
+
+/// Steps per second while the robot grasps: one scripted grasp of the scene's first object
+/// (seed 0), its simulated steps over its execution's wall time (planning excluded).
+struct GraspSpeed {
+    object: String,
+    success: bool,
+    steps_per_s: f64,
+}
+
+fn grasp_steps_per_s(
+    scene: &scene::Scene,
+    lib: &handme::assets::ObjectLibrary,
+) -> Result<GraspSpeed, CliError> {
+    let o = grasp::grasp_in_scene(scene, lib, "0", 0, &grasp::GraspConfig::default())
+        .map_err(CliError::internal)?;
+    let steps = o.sim_s / scene.sim.dt_s;
+    Ok(GraspSpeed {
+        object: o.object,
+        success: o.success,
+        steps_per_s: if o.exec_wall_s > 0.0 {
+            steps / o.exec_wall_s
+        } else {
+            0.0
+        },
+    })
 }
 
 /// The options of `handme perf`.
@@ -61,6 +88,14 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
         rounds.push(sps);
     }
     let best = rounds.iter().copied().fold(0.0f64, f64::max);
+    // Like for like with the peers: the same scene with sleeping off.
+    let mut awake = 0.0f64;
+    for _ in 0..repeats.max(1) {
+        let sps = sim::perf::physics_steps_per_s_awake(&scene, &lib, steps)
+            .map_err(CliError::internal)?;
+        awake = awake.max(sps);
+    }
+    let grasp = grasp_steps_per_s(&scene, &lib)?;
     // Rendering: 640x480 colour + depth + segmentation of the same scene, then crops.
     let render_config = RenderConfig {
         msaa_samples: args.msaa_samples,
@@ -76,6 +111,10 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
         "scene": path.display().to_string(),
         "physics_steps_per_s": best,
         "physics_rounds_steps_per_s": rounds,
+        "physics_awake_steps_per_s": awake,
+        "physics_grasp_steps_per_s": grasp.steps_per_s,
+        "physics_grasp_object": grasp.object,
+        "physics_grasp_success": grasp.success,
         "steps": steps,
         "dt_s": scene.sim.dt_s,
         "substeps": scene.sim.substeps,
@@ -128,13 +167,19 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
         scene.sim.dt_s,
         scene.sim.substeps
     ) + &format!(
-        "render: {:.1} frames/s at {}x{} (colour + depth + seg, {} triangles, {}x MSAA), {:.1} crops/s, adapter {}\n",
+        "physics awake (sleeping off): {awake:.0} steps/s; during the grasp of {}: {:.0} steps/s\n",
+        grasp.object, grasp.steps_per_s
+    ) + &format!(
+        "render: {:.1} frames/s at {}x{} (colour + depth + seg, {} triangles, {}x MSAA), {:.1} crops/s \
+         drawn as crop views ({:.1} ms a scene; {:.1} crops/s cut from frames), adapter {}\n",
         render.render_fps,
         render.width,
         render.height,
         render.triangles,
         args.msaa_samples,
         render.crops_per_s,
+        render.crop_views_s * 1e3,
+        render.frame_crops_per_s,
         render.adapter
     ) + &episode_text;
     Ok(Outcome::ok(json, text))

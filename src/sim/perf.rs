@@ -20,8 +20,31 @@ pub fn physics_steps_per_s(
     lib: &ObjectLibrary,
     steps: usize,
 ) -> Result<f64, SimError> {
-    let (mut world, _) =
-        World::from_scene(scene, lib, scene.episodes.seed, WorldConfig::default())?;
+    steps_per_s(scene, lib, steps, WorldConfig::default())
+}
+
+/// [`physics_steps_per_s`] with sleeping off ([`WorldConfig::object_sleeping`] false): the
+/// objects at rest stay awake and their contacts are solved every step, as MuJoCo (which
+/// never sleeps) and PyBullet with sleeping disabled solve them.
+pub fn physics_steps_per_s_awake(
+    scene: &Scene,
+    lib: &ObjectLibrary,
+    steps: usize,
+) -> Result<f64, SimError> {
+    let config = WorldConfig {
+        object_sleeping: false,
+        ..WorldConfig::default()
+    };
+    steps_per_s(scene, lib, steps, config)
+}
+
+fn steps_per_s(
+    scene: &Scene,
+    lib: &ObjectLibrary,
+    steps: usize,
+    config: WorldConfig,
+) -> Result<f64, SimError> {
+    let (mut world, _) = World::from_scene(scene, lib, scene.episodes.seed, config)?;
     let steps = steps.max(1);
     let t = Instant::now();
     world.step_n(steps)?;
