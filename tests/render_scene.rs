@@ -595,8 +595,8 @@ fn crops_drawn_directly_match_crops_cut_from_the_frame() {
         "{compared} crops: worst mask IoU {worst_iou:.3}, colour {worst_abs:.2} levels, mean shift {worst_shift:.2}"
     );
     assert!(compared >= 8, "{compared} crops compared");
-    // Measured on lavapipe (2026-12-18): IoU >= 0.909, colour <= 5.4 levels a pixel, channel
-    // means <= 2.9 levels apart (small crops, drawn at 96 px instead of upsampled, differ most).
+    // Measured on lavapipe (2026-12-18): IoU 1.000, colour 0.01 levels a pixel, channel means
+    // 0.00 apart (crops drawn at their own size instead of resized: 0.906, 5.5 and 2.9).
     assert!(worst_iou >= 0.85, "a mask IoU of {worst_iou}");
     assert!(
         worst_abs <= 8.0,

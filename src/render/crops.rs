@@ -209,6 +209,19 @@ fn cut(frame: &Frame, id: u32, b: [u32; 4], c: &CropConfig) -> (RgbImage, GrayIm
             }
         }
     }
+    let (img, mask) = finish_crop(region, mask, c);
+    (img, mask, [x0, y0, side])
+}
+
+/// The crop's square region and mask (frame pixels) resized to `size_px` (Catmull-Rom for
+/// the colour, nearest for the mask), and in masked mode grey outside the resized mask.
+pub(crate) fn finish_crop(
+    region: RgbImage,
+    mask: GrayImage,
+    c: &CropConfig,
+) -> (RgbImage, GrayImage) {
+    let grey = Rgb([c.background_grey; 3]);
+    let s = region.width();
     let n = c.size_px;
     let mut img = if s == n {
         region
@@ -227,5 +240,5 @@ fn cut(frame: &Frame, id: u32, b: [u32; 4], c: &CropConfig) -> (RgbImage, GrayIm
             }
         }
     }
-    (img, mask, [x0, y0, side])
+    (img, mask)
 }

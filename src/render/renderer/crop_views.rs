@@ -5,14 +5,12 @@
 //! Two submissions. (1) Id-only tiles at the frame's own scale, two per object inside its
 //! projected bounds: the scene (the visible mask: its pixels and box, as the frame would
 //! have them) and the object alone (its unoccluded pixels). (2) The crop square each box gives
-//! ([`crops::crop_square`], as [`crops::crops_from_frame`] cuts it), drawn at the crop's size
-//! with the frame's sampling, colour and ids, the shadow map drawn once for all of them. Each
-//! tile draws only the items whose projected bounds reach it; a crop whose pixels are large
-//! enough draws the shadow pass's coarser level of detail (at most [`COARSE_MAX_PX`] of its
-//! pixels off).
+//! ([`crops::crop_square`], as [`crops::crops_from_frame`] cuts it), drawn at the frame's own
+//! scale with the frame's sampling, colour and ids, the shadow map drawn once for all of them,
+//! and resized to the crop's size as a crop cut from the frame is. Each tile draws only the
+//! items whose projected bounds reach it.
 
 use image::{GrayImage, Luma, Rgb, RgbImage};
-use nalgebra::Point3;
 
 use super::{Renderer, View};
 use crate::render::FIRST_OBJECT_ID;
@@ -21,18 +19,12 @@ use crate::render::crops::{self, Crop, CropConfig, CropMode};
 use crate::render::error::RenderError;
 use crate::render::frame::Frame;
 use crate::render::readback::ReadbackLayout;
-use crate::render::scene::{DrawItem, RenderScene};
+use crate::render::scene::RenderScene;
 
 /// Width of the id-tile atlas: a power of two at least this and the image's width.
 const ID_ATLAS_MIN_WIDTH_PX: u32 = 512;
 /// The id-tile atlas height is a multiple of this (few target sizes across episodes).
 const ID_ATLAS_HEIGHT_STEP_PX: u32 = 128;
-/// Crop tiles per row of the crop atlas, and rows per submission at most.
-const CROP_COLUMNS: u32 = 4;
-const CROP_ROWS_MAX: u32 = 8;
-/// A view draws the coarser (shadow) level of detail when its deviation is at most this many
-/// of the view's pixels at the object's nearest point.
-const COARSE_MAX_PX: f64 = 0.5;
 
 /// What the id tiles say about one object.
 #[derive(Clone, Copy, Debug, Default)]
@@ -79,10 +71,10 @@ fn pack(sizes: &[[u32; 2]], width: u32) -> (Vec<[u32; 2]>, u32) {
 
 impl Renderer {
     /// One crop per object id (`>= FIRST_OBJECT_ID`) of the scene, sorted by id, like
-    /// [`Self::render_with_crops`] without drawing the frame: each crop is drawn directly as
-    /// a sub-frustum view at `config.size_px` (see the module doc). Boxes, visible and
-    /// unoccluded pixels are the frame's; the images differ from crops cut from the frame by
-    /// their resampling only (the crop is drawn at its size instead of resized to it).
+    /// [`Self::render_with_crops`] without drawing the frame: each crop is drawn directly as a
+    /// sub-frustum view at the frame's scale, then resized (see the module doc). Boxes,
+    /// visible and unoccluded pixels are the frame's, and so are the crop's pixels before they
+    /// are resized (up to rounding in the sub-frustum's projection).
     pub fn render_crops(
         &mut self,
         scene: &RenderScene,
@@ -115,7 +107,12 @@ impl Renderer {
             .iter()
             .map(|v| v.bbox.map(|b| crops::crop_square(b, config)))
             .collect();
-        let mut images = self.crop_tiles(scene, camera, &ids, &squares, &bounds, config)?;
+        let Some(mut images) = self.crop_tiles(scene, camera, &ids, &squares, &bounds, config)?
+        else {
+            return self
+                .render_with_crops(scene, camera, config)
+                .map(|(_, c)| c);
+        };
         Ok(ids
             .iter()
             .zip(vis)
@@ -279,10 +276,11 @@ impl Renderer {
         Ok(Some(out))
     }
 
-    /// Submission (2): each square `[x, y, side]` (frame pixels) drawn at `config.size_px`:
-    /// the crop and the object's mask (ids equal to the object's). Pixels whose centre lies
-    /// outside the image are the background grey and not in the mask, as when cut from a
-    /// frame.
+    /// Submission (2): each square `[x, y, side]` (frame pixels) drawn at the frame's own
+    /// scale (`side` px, so its pixels are the frame's), then resized to `config.size_px` as
+    /// a crop cut from the frame is ([`crops::finish_crop`]): the crop and the object's mask.
+    /// Pixels outside the image are the background grey and not in the mask. `None` when
+    /// the squares do not fit one target.
     fn crop_tiles(
         &mut self,
         scene: &RenderScene,
@@ -291,99 +289,70 @@ impl Renderer {
         squares: &[Option<[i64; 3]>],
         bounds: &[Option<[f64; 4]>],
         config: &CropConfig,
-    ) -> Result<Vec<Option<(RgbImage, GrayImage)>>, RenderError> {
-        let n = config.size_px;
-        // Metres per frame pixel at each object's nearest point.
-        let m_per_px: Vec<f64> = ids
-            .iter()
-            .map(|&id| self.nearest_z_m(camera, &scene.items, id) / camera.intrinsics.fx_px)
-            .collect();
+    ) -> Result<Option<Vec<Option<(RgbImage, GrayImage)>>>, RenderError> {
         let mut out = vec![None; squares.len()];
         let todo: Vec<(usize, [i64; 3])> = squares
             .iter()
             .enumerate()
             .filter_map(|(k, s)| s.map(|s| (k, s)))
             .collect();
+        if todo.is_empty() {
+            return Ok(Some(out));
+        }
+        let max = self.gpu.device.limits().max_texture_dimension_2d;
+        let sizes: Vec<[u32; 2]> = todo
+            .iter()
+            .map(|&(_, [_, _, side])| [side as u32; 2])
+            .collect();
+        let widest = sizes.iter().map(|s| s[0]).max().unwrap_or(1);
+        let width = ID_ATLAS_MIN_WIDTH_PX.max(widest.next_power_of_two());
+        let (origins, used_h) = pack(&sizes, width);
+        let height = used_h.div_ceil(ID_ATLAS_HEIGHT_STEP_PX) * ID_ATLAS_HEIGHT_STEP_PX;
+        if width > max || height > max {
+            return Ok(None);
+        }
+        let windows: Vec<[f64; 4]> = todo
+            .iter()
+            .map(|&(_, [x, y, side])| [x as f64, y as f64, side as f64, side as f64])
+            .collect();
+        let cameras: Vec<Camera> = windows
+            .iter()
+            .zip(&sizes)
+            .map(|(&w, s)| camera.sub_view(w, s[0], s[1]))
+            .collect();
+        let masks: Vec<Vec<bool>> = windows
+            .iter()
+            .map(|w| {
+                let window = [w[0] - 0.5, w[1] - 0.5, w[0] + w[2] - 0.5, w[1] + w[3] - 0.5];
+                bounds.iter().map(|&b| reaches(b, window)).collect()
+            })
+            .collect();
         let s = self.config.shadow_map_px;
-        for chunk in todo.chunks((CROP_COLUMNS * CROP_ROWS_MAX) as usize) {
-            let rows = (chunk.len() as u32).div_ceil(CROP_COLUMNS);
-            let (width, height) = (CROP_COLUMNS * n, rows * n);
-            let windows: Vec<[f64; 4]> = chunk
-                .iter()
-                .map(|&(_, [x, y, side])| [x as f64, y as f64, side as f64, side as f64])
-                .collect();
-            let cameras: Vec<Camera> = windows.iter().map(|&w| camera.sub_view(w, n, n)).collect();
-            let masks: Vec<Vec<bool>> = windows
-                .iter()
-                .map(|w| {
-                    let window = [w[0] - 0.5, w[1] - 0.5, w[0] + w[2] - 0.5, w[1] + w[3] - 0.5];
-                    bounds.iter().map(|&b| reaches(b, window)).collect()
-                })
-                .collect();
-            let views: Vec<View<'_>> = cameras
-                .iter()
-                .zip(&masks)
-                .enumerate()
-                .map(|(k, (camera, mask))| {
-                    let (col, row) = (k as u32 % CROP_COLUMNS, k as u32 / CROP_COLUMNS);
-                    let (object, [_, _, side]) = chunk[k];
-                    let crop_px = m_per_px[object] * side as f64 / f64::from(n);
-                    View {
-                        camera,
-                        items: &scene.items,
-                        lighting: &scene.lighting,
-                        viewport: [col * n, row * n, n, n],
-                        shadow_tile: [0, 0, s, s],
-                        mask: Some(mask),
-                        coarse: self.coarse_enough(crop_px),
-                    }
-                })
-                .collect();
-            let atlas = self.render_views(width, height, &views)?;
-            for (k, &(object, square)) in chunk.iter().enumerate() {
-                let origin = [(k as u32 % CROP_COLUMNS) * n, (k as u32 / CROP_COLUMNS) * n];
-                out[object] = Some(cut_tile(
-                    &atlas,
-                    origin,
-                    square,
-                    ids[object],
-                    camera,
-                    config,
-                ));
-            }
+        let views: Vec<View<'_>> = cameras
+            .iter()
+            .zip(&masks)
+            .zip(origins.iter().zip(&sizes))
+            .map(|((camera, mask), (o, size))| View {
+                camera,
+                items: &scene.items,
+                lighting: &scene.lighting,
+                viewport: [o[0], o[1], size[0], size[1]],
+                shadow_tile: [0, 0, s, s],
+                mask: Some(mask),
+                coarse: false,
+            })
+            .collect();
+        let atlas = self.render_views(width, height, &views)?;
+        for (&(object, square), &origin) in todo.iter().zip(&origins) {
+            let (region, mask) = cut_tile(&atlas, origin, square, ids[object], camera, config);
+            out[object] = Some(crops::finish_crop(region, mask, config));
         }
-        Ok(out)
+        Ok(Some(out))
     }
 }
 
-impl Renderer {
-    /// Whether the coarser level of detail deviates by at most [`COARSE_MAX_PX`] pixels of
-    /// `m_per_px` metres.
-    fn coarse_enough(&self, m_per_px: f64) -> bool {
-        f64::from(self.config.shadow_lod_error_m) <= COARSE_MAX_PX * m_per_px
-    }
-
-    /// Camera z of the nearest AABB corner of the items with `id` (at least the near plane).
-    fn nearest_z_m(&self, camera: &Camera, items: &[DrawItem], id: u32) -> f64 {
-        let camera_from_world = camera.world_from_camera.inverse();
-        let mut z = f64::INFINITY;
-        for it in items.iter().filter(|it| it.instance_id == id) {
-            let (a, b) = self.meshes[it.mesh.0 as usize].aabb_m;
-            for k in 0..8 {
-                let c = Point3::new(
-                    f64::from(if k & 1 == 0 { a[0] } else { b[0] }),
-                    f64::from(if k & 2 == 0 { a[1] } else { b[1] }),
-                    f64::from(if k & 4 == 0 { a[2] } else { b[2] }),
-                ) * it.scale;
-                z = z.min((camera_from_world * (it.world_from_mesh * c)).z);
-            }
-        }
-        z.max(self.config.near_m)
-    }
-}
-
-/// The crop and mask of one `size_px` tile at `origin` of the atlas, drawn for `square` of
-/// the frame of `camera`.
+/// The square region (frame pixels, `side` square) and mask drawn at `origin` of the atlas
+/// for `square` of the frame of `camera`, as [`crops::crops_from_frame`] cuts it.
 fn cut_tile(
     atlas: &Frame,
     origin: [u32; 2],
@@ -392,26 +361,21 @@ fn cut_tile(
     camera: &Camera,
     c: &CropConfig,
 ) -> (RgbImage, GrayImage) {
-    let n = c.size_px;
     let grey = Rgb([c.background_grey; 3]);
     let (w, h) = (
-        f64::from(camera.intrinsics.width_px),
-        f64::from(camera.intrinsics.height_px),
+        i64::from(camera.intrinsics.width_px),
+        i64::from(camera.intrinsics.height_px),
     );
     let [x0, y0, side] = square;
-    let scale = side as f64 / f64::from(n);
-    let inside = |origin_px: i64, k: u32, size: f64| {
-        let f = origin_px as f64 + (f64::from(k) + 0.5) * scale;
-        (0.0..size).contains(&f)
-    };
+    let n = side as u32;
     let mut img = RgbImage::from_pixel(n, n, grey);
     let mut mask = GrayImage::new(n, n);
     for v in 0..n {
-        if !inside(y0, v, h) {
+        if !(0..h).contains(&(y0 + i64::from(v))) {
             continue;
         }
         for u in 0..n {
-            if !inside(x0, u, w) {
+            if !(0..w).contains(&(x0 + i64::from(u))) {
                 continue;
             }
             let (ax, ay) = (origin[0] + u, origin[1] + v);
