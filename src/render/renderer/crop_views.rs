@@ -26,6 +26,9 @@ const ID_ATLAS_MIN_WIDTH_PX: u32 = 512;
 /// The id-tile atlas height is a multiple of this (few target sizes across episodes).
 const ID_ATLAS_HEIGHT_STEP_PX: u32 = 128;
 
+/// Per object, its crop and mask (`None`: not visible).
+type CropImages = Vec<Option<(RgbImage, GrayImage)>>;
+
 /// What the id tiles say about one object.
 #[derive(Clone, Copy, Debug, Default)]
 struct Visibility {
@@ -289,7 +292,7 @@ impl Renderer {
         squares: &[Option<[i64; 3]>],
         bounds: &[Option<[f64; 4]>],
         config: &CropConfig,
-    ) -> Result<Option<Vec<Option<(RgbImage, GrayImage)>>>, RenderError> {
+    ) -> Result<Option<CropImages>, RenderError> {
         let mut out = vec![None; squares.len()];
         let todo: Vec<(usize, [i64; 3])> = squares
             .iter()
