@@ -182,6 +182,9 @@ impl Env {
             run_dir: &self.cfg.out,
             crop: self.crop_config(),
             keep_frames: false,
+            // The observation holds the frame's buffers (the Python side keeps them when
+            // asked for frames).
+            full_frame: true,
             ground_truth: None,
         };
         let renderer = self.renderers.for_scene(scene).map_err(py_err)?;
@@ -263,7 +266,9 @@ fn describe(py: Python<'_>, out: &Bound<'_, PyDict>, episode: &Episode) -> PyRes
         .collect();
     out.set_item("flagged_low_visibility", flagged)?;
     out.set_item("camera", obs.camera.to_string())?;
-    frame_into(py, out, episode.frame())?;
+    if let Some(frame) = episode.frame() {
+        frame_into(py, out, frame)?;
+    }
     Ok(())
 }
 

@@ -395,6 +395,10 @@ pub struct EpisodeContext<'a> {
     pub crop: CropConfig,
     /// Write `rgb.png` and `depth.png` of each episode (external policies get their paths).
     pub keep_frames: bool,
+    /// Draw the camera's full frame even when frames are not kept, for a caller that reads
+    /// [`crate::bench::Episode::frame`] (the Python environment). Otherwise, without
+    /// `keep_frames`, only the crop windows are drawn.
+    pub full_frame: bool,
     /// Where the episode's ground truth is written before the retriever scores: the table
     /// an [`crate::bench::OracleRetriever`] reads (`None` for other retrievers).
     pub ground_truth: Option<&'a GroundTruth>,

@@ -37,7 +37,7 @@ pub struct Episode {
     scene: Scene,
     world: World,
     placed: Vec<PlacedObject>,
-    frame: Frame,
+    frame: Option<Frame>,
     observation: Observation,
     /// Per visible candidate: its index in `candidates` and whether it affords the verb.
     slots: Vec<(usize, bool)>,
@@ -179,7 +179,7 @@ impl Episode {
         let rendered = meshes.and_then(|m| {
             let draw = m.render_scene(&world);
             renderer
-                .render_with_crops(&draw, &camera, &ctx.crop)
+                .render_observation(&draw, &camera, &ctx.crop, ctx.keep_frames || ctx.full_frame)
                 .map(|(f, c)| (m, f, c))
         });
         renderer.truncate_meshes(mesh_mark);
@@ -198,7 +198,7 @@ impl Episode {
             .map(|o| (o.name.clone(), o.class_id.clone(), o.instance_id))
             .collect();
         let cut = cut_candidates(spec, ctx, &objects, &crops)?;
-        let (rgb_png, depth_png) = write_frames(spec, ctx, &frame)?;
+        let (rgb_png, depth_png) = write_frames(spec, ctx, frame.as_ref())?;
         timing.render_s = t.elapsed().as_secs_f64();
 
         let mut rec = EpisodeRecord { timing, ..base };
@@ -243,9 +243,10 @@ impl Episode {
         &self.observation
     }
 
-    /// The camera's frame (colour, depth in metres, instance ids).
-    pub fn frame(&self) -> &Frame {
-        &self.frame
+    /// The camera's frame (colour, depth in metres, instance ids), when it was drawn (frames
+    /// kept, or `EpisodeContext::full_frame`).
+    pub fn frame(&self) -> Option<&Frame> {
+        self.frame.as_ref()
     }
 
     /// The episode's plan.
@@ -414,11 +415,11 @@ fn cut_candidates(
 fn write_frames(
     spec: &EpisodeSpec,
     ctx: &EpisodeContext<'_>,
-    frame: &Frame,
+    frame: Option<&Frame>,
 ) -> Result<(Option<PathBuf>, Option<PathBuf>), BenchError> {
-    if !ctx.keep_frames {
+    let Some(frame) = frame.filter(|_| ctx.keep_frames) else {
         return Ok((None, None));
-    }
+    };
     let dir = ctx.run_dir.join(episode_dir(spec));
     let p = dir.join("rgb.png");
     frame

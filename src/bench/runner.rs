@@ -760,6 +760,7 @@ pub fn run_with(
                             run_dir: &cfg.out,
                             crop,
                             keep_frames,
+                            full_frame: false,
                             ground_truth: oracle_truth,
                         };
                         let rec =
