@@ -164,7 +164,6 @@ impl Renderer {
                             shadow_tile,
                         ],
                         mask: None,
-                        coarse: false,
                     }
                 })
                 .collect();

@@ -12,8 +12,8 @@
 
 use image::{GrayImage, Luma, Rgb, RgbImage};
 
+use super::object_ids;
 use super::{Renderer, View};
-use crate::render::FIRST_OBJECT_ID;
 use crate::render::camera::Camera;
 use crate::render::crops::{self, Crop, CropConfig, CropMode};
 use crate::render::error::RenderError;
@@ -87,14 +87,7 @@ impl Renderer {
         camera.intrinsics.validate()?;
         crops::check_config(config)?;
         self.check_items(&scene.items)?;
-        let mut ids: Vec<u32> = scene
-            .items
-            .iter()
-            .map(|it| it.instance_id)
-            .filter(|&id| id >= FIRST_OBJECT_ID)
-            .collect();
-        ids.sort_unstable();
-        ids.dedup();
+        let ids = object_ids(&scene.items);
         let bounds: Vec<Option<[f64; 4]>> = scene
             .items
             .iter()
@@ -228,8 +221,6 @@ impl Renderer {
                 viewport: [t.origin[0], t.origin[1], t.rect[2], t.rect[3]],
                 shadow_tile: [0, 0, s, s],
                 mask: Some(mask),
-                // The frame's own level of detail: counts and boxes as the frame has them.
-                coarse: false,
             })
             .collect();
         self.ensure_targets(width, height)?;
@@ -342,7 +333,6 @@ impl Renderer {
                 viewport: [o[0], o[1], size[0], size[1]],
                 shadow_tile: [0, 0, s, s],
                 mask: Some(mask),
-                coarse: false,
             })
             .collect();
         let atlas = self.render_views(width, height, &views)?;

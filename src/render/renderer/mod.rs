@@ -112,9 +112,33 @@ pub(crate) struct View<'a> {
     /// Which of `items` the camera passes draw (`None`: all); the shadow pass and its fit
     /// always take all of them, so views that differ only here share one shadow map.
     pub mask: Option<&'a [bool]>,
-    /// The camera passes draw the shadow pass's (coarser) level of detail: for views whose
-    /// pixels are larger than it makes any difference ([`RenderConfig::shadow_lod_error_m`]).
-    pub coarse: bool,
+}
+
+impl<'a> View<'a> {
+    /// The whole `camera` image of `scene`, every item drawn, one shadow map of `shadow_px`.
+    pub(crate) fn whole(camera: &'a Camera, scene: &'a RenderScene, shadow_px: u32) -> Self {
+        let (w, h) = (camera.intrinsics.width_px, camera.intrinsics.height_px);
+        View {
+            camera,
+            items: &scene.items,
+            lighting: &scene.lighting,
+            viewport: [0, 0, w, h],
+            shadow_tile: [0, 0, shadow_px, shadow_px],
+            mask: None,
+        }
+    }
+}
+
+/// The object ids (`>= FIRST_OBJECT_ID`) among `items`, sorted, each once.
+pub(crate) fn object_ids(items: &[DrawItem]) -> Vec<u32> {
+    let mut ids: Vec<u32> = items
+        .iter()
+        .map(|it| it.instance_id)
+        .filter(|&id| id >= crate::render::FIRST_OBJECT_ID)
+        .collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids
 }
 
 /// An offscreen renderer on one device. Upload meshes once, then render many frames.
@@ -278,15 +302,7 @@ impl Renderer {
         camera.intrinsics.validate()?;
         let (w, h) = (camera.intrinsics.width_px, camera.intrinsics.height_px);
         let s = self.config.shadow_map_px;
-        let view = View {
-            camera,
-            items: &scene.items,
-            lighting: &scene.lighting,
-            viewport: [0, 0, w, h],
-            shadow_tile: [0, 0, s, s],
-            mask: None,
-            coarse: false,
-        };
+        let view = View::whole(camera, scene, s);
         self.render_views(w, h, &[view])
     }
 

@@ -39,24 +39,6 @@ pub(crate) struct ViewPlan {
     draws: Vec<(u32, usize, usize)>,
 }
 
-/// Which items of a view the camera passes draw, and at which level of detail.
-#[derive(Clone, Copy, Debug, Default)]
-struct Select<'a> {
-    /// Per item, whether it is drawn (`None`: all).
-    mask: Option<&'a [bool]>,
-    /// The shadow pass's coarser level of detail.
-    coarse: bool,
-}
-
-impl<'a> Select<'a> {
-    fn of(view: &View<'a>) -> Self {
-        Self {
-            mask: view.mask,
-            coarse: view.coarse,
-        }
-    }
-}
-
 /// What a [`Renderer::draw_list`] call draws for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum DrawPass {
@@ -257,9 +239,8 @@ impl Renderer {
         kind: DrawPass,
         filter_id: Option<(u32, &[DrawItem])>,
         exclude: bool,
-        select: Select<'_>,
+        mask: Option<&[bool]>,
     ) {
-        let Select { mask, coarse } = select;
         pass.set_bind_group(0, &self.frame_bg, &[plan.frame_offset]);
         // With materials, the main pipeline follows the mesh's texture (set when it changes).
         let mut textured = None;
@@ -290,7 +271,6 @@ impl Renderer {
             pass.set_index_buffer(m.index.slice(..), wgpu::IndexFormat::Uint32);
             let range = match kind {
                 DrawPass::Shadow => m.shadow_indices.clone(),
-                DrawPass::Shaded | DrawPass::Ids if coarse => m.shadow_indices.clone(),
                 DrawPass::Shaded | DrawPass::Ids => 0..m.index_count,
             };
             pass.draw_indexed(range, 0, 0..1);
@@ -348,7 +328,7 @@ impl Renderer {
                 DrawPass::Shadow,
                 Some((ID_FLOOR, v.items)),
                 true,
-                Select::default(),
+                None,
             );
         }
     }
@@ -411,27 +391,19 @@ impl Renderer {
             let [x, y, w, h] = v.viewport;
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
-            self.draw_list(
-                &mut pass,
-                plan,
-                DrawPass::Shaded,
-                None,
-                false,
-                Select::of(v),
-            );
+            self.draw_list(&mut pass, plan, DrawPass::Shaded, None, false, v.mask);
         }
     }
 
-    /// One id-only pass over several views (each in its viewport, drawing its masked items).
-    pub(super) fn encode_id_views(
+    /// An id-only render pass into the id target, cleared, with the id pipeline set.
+    fn begin_id_pass<'e>(
         &self,
-        encoder: &mut wgpu::CommandEncoder,
-        t: &Targets,
-        views: &[View<'_>],
-        plans: &[ViewPlan],
-    ) {
+        encoder: &'e mut wgpu::CommandEncoder,
+        t: &'e Targets,
+        label: &'static str,
+    ) -> wgpu::RenderPass<'e> {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("id views"),
+            label: Some(label),
             color_attachments: &[cleared(t.id_ms.as_ref().unwrap_or(&t.id_view))],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &t.depth_ms,
@@ -444,11 +416,23 @@ impl Renderer {
             ..Default::default()
         });
         pass.set_pipeline(&self.id_pipeline);
+        pass
+    }
+
+    /// One id-only pass over several views (each in its viewport, drawing its masked items).
+    pub(super) fn encode_id_views(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        t: &Targets,
+        views: &[View<'_>],
+        plans: &[ViewPlan],
+    ) {
+        let mut pass = self.begin_id_pass(encoder, t, "id views");
         for (v, plan) in views.iter().zip(plans) {
             let [x, y, w, h] = v.viewport;
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
-            self.draw_list(&mut pass, plan, DrawPass::Ids, None, false, Select::of(v));
+            self.draw_list(&mut pass, plan, DrawPass::Ids, None, false, v.mask);
         }
     }
 
@@ -462,20 +446,7 @@ impl Renderer {
         id: u32,
         scissor: [u32; 4],
     ) {
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("id only"),
-            color_attachments: &[cleared(t.id_ms.as_ref().unwrap_or(&t.id_view))],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &t.depth_ms,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            ..Default::default()
-        });
-        pass.set_pipeline(&self.id_pipeline);
+        let mut pass = self.begin_id_pass(encoder, t, "id only");
         let [x, y, w, h] = view.viewport;
         pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
         pass.set_scissor_rect(scissor[0], scissor[1], scissor[2], scissor[3]);
@@ -485,7 +456,7 @@ impl Renderer {
             DrawPass::Ids,
             Some((id, view.items)),
             false,
-            Select::default(),
+            None,
         );
     }
 

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use nalgebra::Point3;
 
+use super::object_ids;
 use super::{Renderer, View};
-use crate::render::FIRST_OBJECT_ID;
 use crate::render::camera::Camera;
 use crate::render::error::RenderError;
 use crate::render::scene::{DrawItem, RenderScene};
@@ -38,29 +38,14 @@ impl Renderer {
     ) -> Result<BTreeMap<u32, u64>, RenderError> {
         camera.intrinsics.validate()?;
         self.check_items(&scene.items)?;
-        let mut ids: Vec<u32> = scene
-            .items
-            .iter()
-            .map(|it| it.instance_id)
-            .filter(|&id| id >= FIRST_OBJECT_ID)
-            .collect();
-        ids.sort_unstable();
-        ids.dedup();
+        let ids = object_ids(&scene.items);
         if ids.is_empty() {
             return Ok(BTreeMap::new());
         }
         let (w, h) = (camera.intrinsics.width_px, camera.intrinsics.height_px);
         self.ensure_targets(w, h)?;
         let s = self.config.shadow_map_px;
-        let view = View {
-            camera,
-            items: &scene.items,
-            lighting: &scene.lighting,
-            viewport: [0, 0, w, h],
-            shadow_tile: [0, 0, s, s],
-            mask: None,
-            coarse: false,
-        };
+        let view = View::whole(camera, scene, s);
         let plans = self.prepare(std::slice::from_ref(&view));
         // Only each object's projected bounds are drawn, resolved, copied and counted; the
         // rectangles are packed into one readback buffer kept across calls.
