@@ -32,15 +32,10 @@ create_exception!(
 /// A library error as a Python exception: the user's input ([`InputError`]) or handme's
 /// ([`HandmeError`]).
 pub(crate) fn py_err(e: BenchError) -> PyErr {
-    match e {
-        BenchError::InvalidArgument { .. }
-        | BenchError::Scene { .. }
-        | BenchError::NoAnswer { .. }
-        | BenchError::Malformed { .. }
-        | BenchError::Policy { .. }
-        | BenchError::Locked { .. }
-        | BenchError::DataFolder(_) => InputError::new_err(e.to_string()),
-        _ => HandmeError::new_err(e.to_string()),
+    if e.is_user_error() {
+        InputError::new_err(e.to_string())
+    } else {
+        HandmeError::new_err(e.to_string())
     }
 }
 

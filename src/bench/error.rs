@@ -81,6 +81,21 @@ pub enum BenchError {
 }
 
 impl BenchError {
+    /// Whether the error is the user's (a bad option, scene, answer side, file, policy, a
+    /// locked run folder, a missing data folder) rather than handme's own failure.
+    pub fn is_user_error(&self) -> bool {
+        matches!(
+            self,
+            BenchError::InvalidArgument { .. }
+                | BenchError::Scene { .. }
+                | BenchError::NoAnswer { .. }
+                | BenchError::Malformed { .. }
+                | BenchError::Policy { .. }
+                | BenchError::Locked { .. }
+                | BenchError::DataFolder(_)
+        )
+    }
+
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, e: impl std::fmt::Display) -> Self {
         BenchError::Io {

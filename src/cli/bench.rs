@@ -80,15 +80,10 @@ impl From<AnswersArg> for bench::Answers {
 
 /// Bad options, scenes and folders are the user's errors; the rest are handme's.
 fn bench_error(e: BenchError) -> CliError {
-    match e {
-        BenchError::InvalidArgument { .. }
-        | BenchError::Scene { .. }
-        | BenchError::NoAnswer { .. }
-        | BenchError::Malformed { .. }
-        | BenchError::Policy { .. }
-        | BenchError::Locked { .. }
-        | BenchError::DataFolder(_) => CliError::user(e),
-        _ => CliError::internal(e),
+    if e.is_user_error() {
+        CliError::user(e)
+    } else {
+        CliError::internal(e)
     }
 }
 
