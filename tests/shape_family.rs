@@ -154,3 +154,58 @@ fn a_range_of_three_numbers_is_a_located_parse_error() {
     assert_eq!(i.line, Some(10), "{i}");
     assert!(i.message.contains("[min, max] range"), "{i}");
 }
+
+const EIGHT_SEEDS: [u64; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
+
+#[test]
+fn the_variation_measure_finds_two_independent_ratios_in_each_family_fixture() {
+    for name in ["cup", "hammer"] {
+        let v = handme::assets::shape_variation(&load(name), &EIGHT_SEEDS)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(v.varies_in_shape(), "{name}: {:?}", v.ratios);
+        let (a, b) = v.independent_pair.clone().expect("a pair");
+        assert_ne!(a, b);
+        assert!(v.varying().count() >= 2, "{name}");
+    }
+}
+
+#[test]
+fn the_variation_measure_does_not_count_a_uniform_scale_or_colour_as_shape() {
+    // The mug fixture without its per-axis factors varies in scale and colour only: no
+    // ratio moves.
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/objects/good/mug.toml"),
+    )
+    .expect("mug fixture")
+    .replace("scale_xyz = [[0.95, 1.05], [0.95, 1.05], [0.9, 1.1]]\n", "");
+    assert!(!text.contains("scale_xyz"));
+    let c = ObjectClass::from_toml_str(&text, Path::new("mug.toml")).expect("mug");
+    let v = handme::assets::shape_variation(&c, &EIGHT_SEEDS).expect("mug builds");
+    assert!(!v.varies_in_shape(), "{:?}", v.independent_pair);
+    for r in &v.ratios {
+        assert!(r.spread < 1.0 + 1e-6, "{} spreads {}", r.name, r.spread);
+    }
+}
+
+#[test]
+fn an_empty_fixed_shape_reason_is_a_located_error() {
+    let text = "id = \"die\"\nnouns = [\"die\"]\nverbs = [\"play\"]\nmass_kg = 0.004\n\
+        friction = 0.5\nrestitution = 0.3\n\n[[parts]]\nshape = \"box\"\nname = \"cube\"\n\
+        size_m = [0.016, 0.016, 0.016]\npose = { xyz_m = [0.0, 0.0, 0.008] }\n\
+        material = { color = \"#ffffff\" }\n\n[variation]\nscale = [0.9, 1.1]\n\
+        fixed_shape_reason = \" \"\n";
+    let err = ObjectClass::from_toml_str(text, Path::new("die.toml"))
+        .expect_err("an empty reason must be refused");
+    let msg = err.to_string();
+    assert!(msg.contains("fixed_shape_reason"), "{msg}");
+    assert!(msg.contains("die.toml"), "{msg}");
+    let ok = text.replace(
+        "fixed_shape_reason = \" \"",
+        "fixed_shape_reason = \"a die is a cube\"",
+    );
+    let c = ObjectClass::from_toml_str(&ok, Path::new("die.toml")).expect("a reason is accepted");
+    assert_eq!(
+        c.variation.fixed_shape_reason.as_deref(),
+        Some("a die is a cube")
+    );
+}

@@ -25,6 +25,9 @@ pub use objects::{
     Shape as PartShape, ShapeFamily, ShapeKind, TRIANGLE_BUDGET, Variation,
     compound_mass_properties,
 };
+pub use objects::{
+    INDEPENDENT_CORRELATION, RatioSpread, ShapeVariation, VARIES_FACTOR, shape_variation,
+};
 pub use package::{PACKAGE_PATH_ENV, PackagePath};
 pub use stl::load_stl;
 pub use urdf::{

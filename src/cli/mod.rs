@@ -11,6 +11,7 @@ mod robot;
 mod runtime_dir;
 mod split;
 mod validate;
+mod variation;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -148,6 +149,10 @@ enum Command {
         /// Build every class and report any that fail a check (exit 1 if one does).
         #[arg(long)]
         check: bool,
+        /// Measure how much each class's instances differ in shape (eight seeds; exit 1 if a
+        /// class neither varies in two independent proportions nor gives `fixed_shape_reason`).
+        #[arg(long, conflicts_with = "check")]
+        variation: bool,
     },
     /// The official class split (objects/splits/v1.toml): sides, head-noun groups, verb
     /// twins, checks; `--seed N` draws the same procedure's split for another seed.
@@ -406,7 +411,10 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
         assets: cli.assets.clone(),
     };
     match cli.command {
-        Command::Objects { check } => objects::run(check, &scans.dirs()?),
+        Command::Objects {
+            variation: true, ..
+        } => variation::run(),
+        Command::Objects { check, .. } => objects::run(check, &scans.dirs()?),
         Command::Validate { paths } => validate::run(&paths),
         Command::Split { seed, write, check } => {
             split::run(&split::SplitArgs { seed, write, check })

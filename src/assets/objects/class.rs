@@ -262,6 +262,9 @@ pub struct Variation {
     pub value_jitter: f64,
     /// Colours one of which replaces `color` of parts with `palette = true`.
     pub palette: Vec<[u8; 3]>,
+    /// Why the class has no shape family (a die is a cube), when it has none on purpose:
+    /// the library's shape-variation promise (`shape_variation`) excuses it.
+    pub fixed_shape_reason: Option<String>,
 }
 
 impl Default for Variation {
@@ -273,6 +276,7 @@ impl Default for Variation {
             saturation_jitter: 0.0,
             value_jitter: 0.0,
             palette: Vec::new(),
+            fixed_shape_reason: None,
         }
     }
 }

@@ -16,6 +16,7 @@ mod polygon;
 mod raw;
 mod span;
 mod validate;
+mod variation;
 
 pub use check::ClassReport;
 pub use class::{
@@ -27,3 +28,6 @@ pub use error::{FileIssue, ObjectError};
 pub use family::ShapeFamily;
 pub use instance::{ObjectInstance, TRIANGLE_BUDGET};
 pub use library::{ObjectLibrary, ScanUse};
+pub use variation::{
+    INDEPENDENT_CORRELATION, RatioSpread, ShapeVariation, VARIES_FACTOR, shape_variation,
+};

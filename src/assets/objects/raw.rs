@@ -81,6 +81,7 @@ pub(crate) struct RawVariation {
     pub(crate) saturation_jitter: Option<f64>,
     pub(crate) value_jitter: Option<f64>,
     pub(crate) palette: Option<Vec<String>>,
+    pub(crate) fixed_shape_reason: Option<String>,
 }
 
 /// A number of a part's geometry or pose: `0.03`, a range `[0.028, 0.034]` an instance draws

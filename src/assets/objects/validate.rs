@@ -344,6 +344,15 @@ impl<'a> Validator<'a> {
                 out.palette.push(c);
             }
         }
+        if let Some(reason) = v.fixed_shape_reason {
+            if reason.trim().is_empty() {
+                self.issue(
+                    &path.key("fixed_shape_reason"),
+                    "is empty; expected why the class cannot vary in shape".into(),
+                );
+            }
+            out.fixed_shape_reason = Some(reason);
+        }
         out
     }
 
