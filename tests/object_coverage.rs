@@ -26,6 +26,9 @@ const YCB_VERBS: [&str; 11] = [
     "write",
 ];
 
+/// The library's promised size (`objects/README.md`).
+const MIN_CLASSES: usize = 300;
+
 /// Relative tolerance between a proxy's sorted bounding-box extents and its scan's.
 const EXTENT_TOLERANCE: f64 = 0.15;
 
@@ -143,9 +146,9 @@ fn ycb_scan_dirs() -> Vec<PathBuf> {
 }
 
 #[test]
-fn there_are_at_least_sixty_classes_with_unique_ids_equal_to_their_file_stems() {
+fn there_are_at_least_min_classes_with_unique_ids_equal_to_their_file_stems() {
     let files = class_files();
-    assert!(files.len() >= 60, "only {} classes", files.len());
+    assert!(files.len() >= MIN_CLASSES, "only {} classes", files.len());
     let mut seen = BTreeSet::new();
     for f in &files {
         let id = f.value.get("id").and_then(toml::Value::as_str);
@@ -187,27 +190,27 @@ fn every_class_has_a_noun_and_a_lowercase_base_form_verb() {
 }
 
 #[test]
-fn at_least_twenty_verbs_are_each_afforded_by_three_classes() {
+fn at_least_forty_verbs_are_each_afforded_by_five_classes() {
     let idx = verb_index(&class_files());
     let common: Vec<&String> = idx
         .iter()
-        .filter(|(_, c)| c.len() >= 3)
+        .filter(|(_, c)| c.len() >= 5)
         .map(|(v, _)| v)
         .collect();
     assert!(
-        common.len() >= 20,
-        "only {} verbs have >= 3 classes: {common:?}",
+        common.len() >= 40,
+        "only {} verbs have >= 5 classes: {common:?}",
         common.len()
     );
 }
 
 #[test]
-fn the_papers_eleven_ycb_verbs_are_each_afforded_by_five_classes() {
+fn the_papers_eleven_ycb_verbs_are_each_afforded_by_fifteen_classes() {
     let idx = verb_index(&class_files());
     for verb in YCB_VERBS {
         let n = idx.get(verb).map_or(0, BTreeSet::len);
         assert!(
-            n >= 5,
+            n >= 15,
             "{verb:?} is afforded by {n} classes: {:?}",
             idx.get(verb)
         );
@@ -344,4 +347,59 @@ fn every_class_varies_between_seeds() {
             class.id
         );
     }
+}
+
+#[test]
+fn every_class_is_a_shape_family_or_says_why_it_cannot_be() {
+    let lib = ObjectLibrary::load_dir(&objects_dir())
+        .unwrap_or_else(|e| panic!("bundled classes do not load: {e}"));
+    let seeds: Vec<u64> = (0..8).collect();
+    let mut bad = Vec::new();
+    for class in lib.classes() {
+        if class.variation.fixed_shape_reason.is_some() {
+            continue;
+        }
+        let v = handme::assets::shape_variation(class, &seeds)
+            .unwrap_or_else(|e| panic!("{}: does not build: {e}", class.id));
+        if class.family.is_none() || !v.varies_in_shape() {
+            let varying: Vec<String> = v
+                .varying()
+                .map(|r| format!("{} x{:.2}", r.name, r.spread))
+                .collect();
+            bad.push(format!(
+                "{}: family {}, varying ratios {varying:?}",
+                class.id,
+                class.family.is_some()
+            ));
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "classes without two independent shape proportions varying by >= 10% over 8 seeds \
+         (nor a fixed_shape_reason):\n{}",
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn every_annotated_class_of_the_paper_is_built_or_skipped_with_a_reason() {
+    let path = objects_dir().join("paper-classes.toml");
+    let text = std::fs::read_to_string(&path).expect("objects/paper-classes.toml");
+    let table: toml::Table = toml::from_str(&text).expect("paper-classes.toml parses");
+    let covered = table["covered"].as_table().expect("[covered]");
+    let skipped = table["skipped"].as_table().expect("[skipped]");
+    let ids: BTreeSet<String> = class_files().into_iter().map(|f| f.stem).collect();
+    for (name, id) in covered {
+        let id = id.as_str().expect("a class id");
+        assert!(ids.contains(id), "{name} is covered by {id}, which is no class");
+        assert!(!skipped.contains_key(name), "{name} is both covered and skipped");
+    }
+    for (name, why) in skipped {
+        assert!(
+            why.as_str().is_some_and(|w| !w.trim().is_empty()),
+            "{name} is skipped without a reason"
+        );
+    }
+    // The paper's 218 annotated ImageNet classes with at least one valid verb pair.
+    assert_eq!(covered.len() + skipped.len(), 218, "every annotated class, once");
 }

@@ -252,9 +252,13 @@ enum Command {
         /// Tile side in pixels.
         #[arg(long, value_name = "PX", default_value_t = 128)]
         tile_px: u32,
-        /// Tiles per row.
-        #[arg(long, default_value_t = 8)]
-        columns: u32,
+        /// Tiles per row (default 8; with --instances, the number of instances).
+        #[arg(long)]
+        columns: Option<u32>,
+        /// Draw each class's shape family instead: N tiles a class, the nominal proxy and the
+        /// proxy's instances of seeds 1..N-1, one class a row (scans are not drawn).
+        #[arg(long, value_name = "N")]
+        instances: Option<u32>,
         /// Graphics adapter: a substring of its name (default: HANDME_ADAPTER, else the best).
         #[arg(long, value_name = "SUBSTR")]
         adapter: Option<String>,
@@ -470,12 +474,16 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             out,
             tile_px,
             columns,
+            instances,
             adapter,
         } => render::gallery(
             &out,
-            &scans.dirs()?,
-            tile_px,
-            columns,
+            &render::GalleryArgs {
+                scan_dirs: scans.dirs()?,
+                tile_px,
+                columns: columns.or(instances).unwrap_or(8),
+                instances,
+            },
             &adapter,
             lod_error_m,
         ),

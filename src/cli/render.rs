@@ -278,18 +278,34 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
     ))
 }
 
-/// Runs `gallery`: every class (the real scan where `scan_dirs` have it) in one sheet.
+/// What `gallery` draws.
+pub struct GalleryArgs {
+    /// Folders of real scans (drawn instead of their proxies, unless `instances` is given).
+    pub scan_dirs: Vec<PathBuf>,
+    /// Tile side (px).
+    pub tile_px: u32,
+    /// Tiles per row.
+    pub columns: u32,
+    /// Each class's shape family, this many tiles a class ([`render::family_entries`]).
+    pub instances: Option<u32>,
+}
+
+/// Runs `gallery`: every class (the real scan where `scan_dirs` have it) in one sheet, or
+/// every class's shape family.
 pub fn gallery(
     out: &Path,
-    scan_dirs: &[PathBuf],
-    tile_px: u32,
-    columns: u32,
+    args: &GalleryArgs,
     adapter: &Option<String>,
     lod_error_m: f32,
 ) -> Result<Outcome, CliError> {
     let t0 = Instant::now();
     let lib = library()?;
-    let entries = render::gallery_entries(&lib, scan_dirs).map_err(render_error)?;
+    let (tile_px, columns) = (args.tile_px, args.columns);
+    let entries = match args.instances {
+        Some(n) => render::family_entries(&lib, n),
+        None => render::gallery_entries(&lib, &args.scan_dirs),
+    }
+    .map_err(render_error)?;
     let mut renderer = Renderer::new(
         RenderConfig {
             adapter: adapter_choice(adapter),

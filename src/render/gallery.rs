@@ -73,6 +73,35 @@ pub fn gallery_entries(
     Ok(out)
 }
 
+/// Every class of `lib`, sorted by id, as `instances` tiles in a row: the nominal proxy
+/// (labelled with the class id) and then the proxy's instances of seeds 1, 2, ... (labelled
+/// `#1`, `#2`, ...), so a sheet with `instances` columns shows each shape family on one row.
+/// Real scans are not drawn: a scan has no instance variation.
+pub fn family_entries(
+    lib: &ObjectLibrary,
+    instances: u32,
+) -> Result<Vec<GalleryEntry>, RenderError> {
+    let mut out = Vec::new();
+    for class in lib.classes() {
+        let setup = |e: assets::ObjectError| RenderError::Setup {
+            file: class.source.display().to_string(),
+            message: e.to_string(),
+        };
+        for k in 0..instances.max(1) {
+            let (label, inst) = match k {
+                0 => (class.id.clone(), class.build_nominal().map_err(setup)?),
+                _ => (format!("#{k}"), class.instance(u64::from(k)).map_err(setup)?),
+            };
+            out.push(GalleryEntry {
+                label,
+                source: "proxy".into(),
+                meshes: inst.visual,
+            });
+        }
+    }
+    Ok(out)
+}
+
 /// Height of the label strip under each tile (px).
 const LABEL_H: u32 = GLYPH_H + 6;
 

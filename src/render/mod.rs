@@ -57,7 +57,7 @@ pub use crops::{Crop, CropConfig, CropMode, crops_from_frame};
 pub use device::{AdapterChoice, adapter_summary, list_adapters};
 pub use error::RenderError;
 pub use frame::{Frame, id_colour};
-pub use gallery::{GalleryEntry, contact_sheet, gallery_entries};
+pub use gallery::{GalleryEntry, contact_sheet, family_entries, gallery_entries};
 pub use primitives::{box_mesh, capsule_mesh, cylinder_mesh, sphere_mesh};
 pub use readback::ReadbackLayout;
 pub use renderer::{DEFAULT_LOD_ERROR_MM, RenderConfig, RenderTimings, Renderer};
