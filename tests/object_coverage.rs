@@ -383,23 +383,39 @@ fn every_class_is_a_shape_family_or_says_why_it_cannot_be() {
 
 #[test]
 fn every_annotated_class_of_the_paper_is_built_or_skipped_with_a_reason() {
-    let path = objects_dir().join("paper-classes.toml");
-    let text = std::fs::read_to_string(&path).expect("objects/paper-classes.toml");
-    let table: toml::Table = toml::from_str(&text).expect("paper-classes.toml parses");
-    let covered = table["covered"].as_table().expect("[covered]");
-    let skipped = table["skipped"].as_table().expect("[skipped]");
+    let path = objects_dir().join("coverage/paper-classes.csv");
+    let text = fs::read_to_string(&path).expect("objects/coverage/paper-classes.csv");
     let ids: BTreeSet<String> = class_files().into_iter().map(|f| f.stem).collect();
-    for (name, id) in covered {
-        let id = id.as_str().expect("a class id");
-        assert!(ids.contains(id), "{name} is covered by {id}, which is no class");
-        assert!(!skipped.contains_key(name), "{name} is both covered and skipped");
-    }
-    for (name, why) in skipped {
-        assert!(
-            why.as_str().is_some_and(|w| !w.trim().is_empty()),
-            "{name} is skipped without a reason"
+    let mut names = BTreeSet::new();
+    let mut covered = 0;
+    for (n, line) in text.lines().enumerate().skip(1) {
+        let cols: Vec<&str> = line.split(',').collect();
+        assert_eq!(
+            cols.len(),
+            3,
+            "line {}: {line:?}: expected 3 columns",
+            n + 1
         );
+        assert!(
+            names.insert(cols[0]),
+            "line {}: {} is listed twice",
+            n + 1,
+            cols[0]
+        );
+        match (cols[1], cols[2].trim()) {
+            ("", "") => panic!("line {}: {} is neither built nor skipped", n + 1, cols[0]),
+            ("", _) => {}
+            (id, "") => {
+                assert!(ids.contains(id), "line {}: {id} is no class", n + 1);
+                covered += 1;
+            }
+            _ => panic!("line {}: {} is both built and skipped", n + 1, cols[0]),
+        }
     }
     // The paper's 218 annotated ImageNet classes with at least one valid verb pair.
-    assert_eq!(covered.len() + skipped.len(), 218, "every annotated class, once");
+    assert_eq!(names.len(), 218, "every annotated class, once");
+    assert!(
+        covered >= 80,
+        "only {covered} of the paper's classes are built"
+    );
 }

@@ -44,6 +44,7 @@ pub fn run() -> Result<Outcome, CliError> {
         rows.push(json!({
             "id": class.id,
             "varying": varying,
+            "values": v.varying().map(|r| json!({"name": r.name, "values": r.values})).collect::<Vec<_>>(),
             "independent_pair": v.independent_pair,
             "fixed_shape_reason": fixed,
         }));

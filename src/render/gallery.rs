@@ -90,7 +90,10 @@ pub fn family_entries(
         for k in 0..instances.max(1) {
             let (label, inst) = match k {
                 0 => (class.id.clone(), class.build_nominal().map_err(setup)?),
-                _ => (format!("#{k}"), class.instance(u64::from(k)).map_err(setup)?),
+                _ => (
+                    format!("#{k}"),
+                    class.instance(u64::from(k)).map_err(setup)?,
+                ),
             };
             out.push(GalleryEntry {
                 label,

@@ -1,10 +1,13 @@
 //! How much a class's instances differ in shape: the measure behind the library's promise
 //! that a class is a shape family, not one shape at several scales.
 //!
-//! Each instance is described by scale-free ratios, all over the instance's largest extent:
-//! its sorted bounding-box extents (`small/large`, `mid/large`), the widths of its horizontal
-//! cross-sections at 25, 50 and 75 % of its height (`section25`...; the wider of the section's
-//! x and y spans), and every part's sorted extents (`part<i>.small`...). A ratio *varies* when
+//! Each instance is described by scale-free ratios: its sorted bounding-box extents over the
+//! largest (`small/large`, `mid/large`) and its axis extents over each other (`x/y`, `z/x`,
+//! `z/y`: the object rests in its natural pose, z up); the widths of its horizontal cross-sections at 25, 50
+//! and 75 % of its height (the wider of the section's x and y spans) over the largest extent
+//! and over each other (`section25/section75`: the taper); every part's sorted extents over
+//! the largest extent (`part<i>.small`...) and over the part's own largest (its aspect); and
+//! every pair of parts' largest extents (`part<i>.large/part<j>.large`). A ratio *varies* when
 //! its largest value over the seeds is at least [`VARIES_FACTOR`] times its smallest. A class
 //! has shape variation when two varying ratios are not tied together: their Pearson
 //! correlation over the seeds is below [`INDEPENDENT_CORRELATION`] in magnitude.
@@ -140,25 +143,51 @@ fn describe(inst: &ObjectInstance) -> Vec<(String, f64)> {
     let (lo, hi) = inst.aabb_m();
     let e = sorted_extents(lo, hi);
     let large = e[2].max(1e-9);
+    let axis = [0, 1, 2].map(|k| (hi[k] - lo[k]).max(0.0));
     let mut out = vec![
         ("small/large".to_string(), e[0] / large),
         ("mid/large".to_string(), e[1] / large),
+        ("x/y".to_string(), ratio(axis[0], axis[1])),
+        ("z/x".to_string(), ratio(axis[2], axis[0])),
+        ("z/y".to_string(), ratio(axis[2], axis[1])),
     ];
-    for f in SECTION_FRACTIONS {
-        let z = lo[2] + f * (hi[2] - lo[2]);
-        let name = format!("section{}", (f * 100.0).round());
-        out.push((name, section_width_m(inst, z) / large));
+    let sections: Vec<f64> = SECTION_FRACTIONS
+        .iter()
+        .map(|f| section_width_m(inst, lo[2] + f * (hi[2] - lo[2])))
+        .collect();
+    for (f, w) in SECTION_FRACTIONS.iter().zip(&sections) {
+        out.push((format!("section{}", (f * 100.0).round()), w / large));
     }
-    for (i, mesh) in inst.visual.iter().enumerate() {
-        let Some((plo, phi)) = Mesh::union_aabb_m(std::slice::from_ref(mesh)) else {
-            continue;
-        };
-        let pe = sorted_extents(plo, phi);
+    out.push((
+        "section25/section75".into(),
+        ratio(sections[0], sections[2]),
+    ));
+    out.push((
+        "section50/section75".into(),
+        ratio(sections[1], sections[2]),
+    ));
+    let parts: Vec<[f64; 3]> = inst
+        .visual
+        .iter()
+        .filter_map(|m| Mesh::union_aabb_m(std::slice::from_ref(m)))
+        .map(|(plo, phi)| sorted_extents(plo, phi))
+        .collect();
+    for (i, pe) in parts.iter().enumerate() {
         for (k, which) in ["small", "mid", "large"].iter().enumerate() {
             out.push((format!("part{i}.{which}"), pe[k] / large));
         }
+        out.push((format!("part{i}.small/part{i}.large"), ratio(pe[0], pe[2])));
+        out.push((format!("part{i}.mid/part{i}.large"), ratio(pe[1], pe[2])));
+        for (j, qe) in parts.iter().enumerate().skip(i + 1) {
+            out.push((format!("part{i}.large/part{j}.large"), ratio(pe[2], qe[2])));
+        }
     }
     out
+}
+
+/// `a / b`, 0 when `b` is (nearly) 0.
+fn ratio(a: f64, b: f64) -> f64 {
+    if b > 1e-9 { a / b } else { 0.0 }
 }
 
 /// The wider of the x and y spans of the points where the instance's triangle edges cross
