@@ -314,7 +314,7 @@ fn synthesis_gripper_matches_the_urdf() {
 }
 
 mod in_world {
-    use handme::assets::ObjectLibrary;
+    use handme::assets::{ObjectLibrary, ScanSource};
     use handme::grasp::{FailureReason, GraspConfig, GraspOutcome, grasp_in_scene};
     use handme::scene::{Placement, Scene, load_scene};
 
@@ -462,7 +462,8 @@ mod in_world {
         ]
         .map(String::from)
         .to_vec();
-        let r = grasp_bench(&lib, 1, 0, &[], &classes, &GraspConfig::default())
+        let no_scans = ScanSource::ycb(&[]);
+        let r = grasp_bench(&lib, 1, 0, &no_scans, &classes, &GraspConfig::default())
             .unwrap_or_else(|e| panic!("{e}"));
         eprintln!(
             "subset: {}/{} median plan {:.1} ms sim/real {:.1} failures {:?}",
@@ -513,15 +514,16 @@ mod in_world {
             &lib,
             1,
             0,
-            &[],
+            &no_scans,
             &["tomato_soup_cam".to_string()],
             &GraspConfig::default(),
         );
         assert!(bad.is_err(), "{:?}", bad.map(|r| r.trials));
     }
 
-    /// A scan that is there but does not load is an error naming it, never a scan quietly
-    /// left out of the report.
+    /// A scan that is there but does not load is an error naming its folder and the file that
+    /// failed, never a scan quietly left out of the report; a scan folder without its OBJ is
+    /// an error naming that folder, not an unknown `ycb:<id>`.
     #[test]
     fn grasp_bench_fails_on_a_broken_scan() {
         use handme::grasp::grasp_bench;
@@ -535,21 +537,27 @@ mod in_world {
             scan.join("textured.obj"),
         )
         .unwrap();
-        let r = grasp_bench(
-            &lib,
-            1,
-            0,
-            std::slice::from_ref(&assets),
-            &["ycb:025_mug".to_string()],
-            &GraspConfig::default(),
-        );
+        let scans = ScanSource::ycb(std::slice::from_ref(&assets));
+        let only_mug = ["ycb:025_mug".to_string()];
+        let run = || grasp_bench(&lib, 1, 0, &scans, &only_mug, &GraspConfig::default());
+        let broken = run().map(|r| r.trials);
+        std::fs::remove_file(scan.join("textured.obj")).unwrap();
+        let missing = run().map(|r| r.trials);
         let _ = std::fs::remove_dir_all(&assets);
-        let Err(err) = r.map(|r| r.trials) else {
+        let Err(err) = broken else {
             panic!("a broken scan is an error, not a report");
         };
         let err = err.to_string();
         assert!(
-            err.contains("025_mug") && err.contains("textured.obj"),
+            err.contains(&scan.display().to_string()) && err.contains("textured.obj"),
+            "{err}"
+        );
+        let Err(err) = missing else {
+            panic!("a scan folder without its OBJ is an error, not a report");
+        };
+        let err = err.to_string();
+        assert!(
+            err.contains(&scan.display().to_string()) && err.contains("no scan"),
             "{err}"
         );
     }

@@ -453,7 +453,7 @@ fn ycb_scan_settles_on_the_table() {
         .find(|e| e.id == "005_tomato_soup_can")
         .expect("the bundled 005_tomato_soup_can scan");
     let scan = assets::load_ycb(entry).unwrap();
-    let spec = ObjectSpec::from_ycb(&scan, 0.8, 0.0).unwrap();
+    let spec = ObjectSpec::from_scan(&scan, 0.8, 0.0).unwrap();
     assert!((spec.mass_kg - scan.mass_kg.unwrap()).abs() < 1e-9);
     let robot_spec = ArticulationSpec::from_robot(&robot()).unwrap();
     let mut w = World::new(WorldConfig::default(), &table(), &robot_spec, base(), &HOME).unwrap();

@@ -1,4 +1,5 @@
-//! Asset loading: URDF robots, meshes (OBJ/MTL/STL), YCB folders and procedural object classes.
+//! Asset loading: URDF robots, meshes (OBJ/MTL/STL), real scans (the [`ScanSource`] seam, with
+//! YCB folders as its one source) and procedural object classes.
 
 mod context;
 mod kinematics;
@@ -7,6 +8,7 @@ mod mesh_file;
 mod obj;
 mod objects;
 mod package;
+mod scan_source;
 mod stl;
 mod urdf;
 mod ycb;
@@ -26,9 +28,10 @@ pub use objects::{
     compound_mass_properties,
 };
 pub use package::{PACKAGE_PATH_ENV, PackagePath};
+pub use scan_source::{ScanEntry, ScanError, ScanObject, ScanSource};
 pub use stl::load_stl;
 pub use urdf::{
     Geometry, Inertial, Joint, JointKind, JointLimit, Link, Mimic, RobotModel, Shape, UrdfError,
     load_robot, parse_robot,
 };
-pub use ycb::{YcbEntry, YcbError, YcbObject, discover_ycb, discover_ycb_in, load_ycb, ycb_root};
+pub use ycb::{YcbError, discover_ycb, discover_ycb_in, load_ycb, ycb_root};

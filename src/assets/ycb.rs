@@ -19,64 +19,14 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use super::mesh::Mesh;
 use super::mesh_file::MeshError;
 use super::obj::load_obj;
+use super::scan_source::{ScanEntry, ScanObject};
 use super::stl::load_stl;
 
 /// The YCB folder of an assets folder (`assets_dir/ycb`); see the module documentation.
 pub fn ycb_root(assets_dir: &Path) -> PathBuf {
     assets_dir.join("ycb")
-}
-
-/// One YCB object found on disk (nothing loaded but the URDF mass).
-#[derive(Clone, Debug, PartialEq)]
-pub struct YcbEntry {
-    /// Folder name, e.g. `"025_mug"`.
-    pub id: String,
-    /// The name part of the id, e.g. `"mug"`.
-    pub name: String,
-    /// The object's folder.
-    pub dir: PathBuf,
-    /// The textured OBJ scan.
-    pub visual_obj: PathBuf,
-    /// The V-HACD convex decomposition (`textured_vhacd.stl`), if present.
-    pub collision: Option<PathBuf>,
-    /// `model.urdf`, if present.
-    pub urdf: Option<PathBuf>,
-    /// Total `<inertial><mass>` of the URDF's links in kilograms, if it gives one (> 0).
-    pub mass_kg: Option<f64>,
-}
-
-/// A loaded YCB object, in the scan frame.
-#[derive(Clone, Debug)]
-pub struct YcbObject {
-    /// Folder name, e.g. `"025_mug"`.
-    pub id: String,
-    /// The name part of the id, e.g. `"mug"`.
-    pub name: String,
-    /// The textured scan, one mesh per material.
-    pub visual: Vec<Mesh>,
-    /// Convex collision pieces: the hulls of the V-HACD STL, cut with
-    /// [`Mesh::split_closed_shells`] (its hulls share vertices and edges, so connected
-    /// components would merge them), or empty when the object has none.
-    pub collision_pieces: Vec<Mesh>,
-    /// Mass from the URDF, if any.
-    pub mass_kg: Option<f64>,
-}
-
-impl YcbObject {
-    /// The collision pieces usable as convex hulls (4 or more vertices), as [`ConvexPiece`]s;
-    /// empty when the object has no V-HACD decomposition.
-    pub fn convex_pieces(&self) -> Vec<super::ConvexPiece> {
-        self.collision_pieces
-            .iter()
-            .filter(|m| m.positions_m.len() >= 4)
-            .map(|m| super::ConvexPiece {
-                points_m: m.positions_m.clone(),
-            })
-            .collect()
-    }
 }
 
 /// Why YCB objects could not be found or loaded.
@@ -109,13 +59,25 @@ pub enum YcbError {
         message: String,
     },
     /// A mesh file of the object failed to load.
-    #[error("YCB object {id}: {source}")]
+    #[error("YCB object {id} in {}: {source}", dir.display())]
     Mesh {
         /// The object id.
         id: String,
+        /// The object's folder.
+        dir: PathBuf,
         /// The mesh error (names the file and line).
         source: MeshError,
     },
+}
+
+impl YcbError {
+    /// The folder or file the error is about.
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            YcbError::ReadDir { path, .. } | YcbError::Urdf { path, .. } => Some(path),
+            YcbError::MissingObj { dir } | YcbError::Mesh { dir, .. } => Some(dir),
+        }
+    }
 }
 
 /// Splits `"025_mug"` into `"mug"`; `None` for names that are not `<digits>_<name>`.
@@ -128,7 +90,7 @@ fn ycb_name(folder: &str) -> Option<&str> {
 /// The YCB objects of several assets folders (each a folder with `ycb/`, see [`ycb_root`]),
 /// sorted by id: an object of a later folder replaces one of the same id from an earlier
 /// folder (the bundled scans first, then the user's `--assets`). No folders: no objects.
-pub fn discover_ycb_in(assets_dirs: &[PathBuf]) -> Result<Vec<YcbEntry>, YcbError> {
+pub fn discover_ycb_in(assets_dirs: &[PathBuf]) -> Result<Vec<ScanEntry>, YcbError> {
     let mut by_id = std::collections::BTreeMap::new();
     for dir in assets_dirs {
         for entry in discover_ycb(&ycb_root(dir))? {
@@ -140,7 +102,7 @@ pub fn discover_ycb_in(assets_dirs: &[PathBuf]) -> Result<Vec<YcbEntry>, YcbErro
 
 /// Finds the YCB objects under `root` (see the module documentation), sorted by id. A root
 /// with no object folders gives an empty list.
-pub fn discover_ycb(root: &Path) -> Result<Vec<YcbEntry>, YcbError> {
+pub fn discover_ycb(root: &Path) -> Result<Vec<ScanEntry>, YcbError> {
     let read_dir = |path: &Path| {
         fs::read_dir(path).map_err(|source| YcbError::ReadDir {
             path: path.to_path_buf(),
@@ -180,7 +142,7 @@ pub fn discover_ycb(root: &Path) -> Result<Vec<YcbEntry>, YcbError> {
             Some(path) => urdf_mass_kg(path)?,
             None => None,
         };
-        entries.push(YcbEntry {
+        entries.push(ScanEntry {
             id,
             name,
             visual_obj: obj_dir.join("textured.obj"),
@@ -212,9 +174,10 @@ fn urdf_mass_kg(path: &Path) -> Result<Option<f64>, YcbError> {
 }
 
 /// Loads an object's visual meshes (with textures) and its convex collision pieces.
-pub fn load_ycb(entry: &YcbEntry) -> Result<YcbObject, YcbError> {
+pub fn load_ycb(entry: &ScanEntry) -> Result<ScanObject, YcbError> {
     let mesh_err = |source| YcbError::Mesh {
         id: entry.id.clone(),
+        dir: entry.dir.clone(),
         source,
     };
     let visual = load_obj(&entry.visual_obj).map_err(mesh_err)?;
@@ -222,7 +185,7 @@ pub fn load_ycb(entry: &YcbEntry) -> Result<YcbObject, YcbError> {
         Some(stl) => load_stl(stl).map_err(mesh_err)?.split_closed_shells(),
         None => Vec::new(),
     };
-    Ok(YcbObject {
+    Ok(ScanObject {
         id: entry.id.clone(),
         name: entry.name.clone(),
         visual,

@@ -66,7 +66,8 @@ pub fn run_bench(
 ) -> Result<Outcome, CliError> {
     let lib = library()?;
     let cfg = GraspConfig::default();
-    let r = grasp::grasp_bench(&lib, trials, seed, scan_dirs, classes, &cfg).map_err(classify)?;
+    let scans = handme::assets::ScanSource::ycb(scan_dirs);
+    let r = grasp::grasp_bench(&lib, trials, seed, &scans, classes, &cfg).map_err(classify)?;
     // Every failed trial with its note, so that a rate below target can be explained.
     let failed: Vec<serde_json::Value> = r
         .outcomes

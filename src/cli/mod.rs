@@ -91,7 +91,7 @@ pub fn library_with_scans(
     let only: Option<Vec<String>> =
         scene.map(|s| s.class_ids().into_iter().map(String::from).collect());
     let used = lib
-        .use_scans_from(scan_dirs, only.as_deref())
+        .use_scans_of_source(&handme::assets::ScanSource::ycb(scan_dirs), only.as_deref())
         .map_err(CliError::user)?;
     eprintln!(
         "real scans from {}: {} of {} classes ({})",

@@ -7,10 +7,10 @@ use std::time::Instant;
 use anyhow::anyhow;
 use serde_json::{Value, json};
 
-use handme::assets::{discover_ycb_in, ycb_root};
+use handme::assets::ScanSource;
 use handme::model::{
     ClassRecord, CropSource, EmbeddingModel, EvalConfig, EvalSplit, ModelError, Progress,
-    RenderedCrops, Side, Split, TrainConfig, YcbScanCrops, class_records, default_crop_cache_dir,
+    RenderedCrops, ScanCrops, Side, Split, TrainConfig, class_records, default_crop_cache_dir,
     evaluate, load_model_split, load_train_config, train, write_contact_sheet,
 };
 
@@ -188,15 +188,17 @@ fn split_source(
                     "--split ycb evaluates on crops of the real scans: drop --proxies"
                 )));
             }
-            let root = scan_dirs
+            let source = ScanSource::ycb(scan_dirs);
+            let root = source
+                .roots()
                 .iter()
-                .map(|d| ycb_root(d).display().to_string())
+                .map(|d| d.display().to_string())
                 .collect::<Vec<_>>()
                 .join(" + ");
-            let entries = discover_ycb_in(scan_dirs).map_err(CliError::user)?;
-            let crops =
-                YcbScanCrops::new(&lib, &entries, config.crops.clone(), size_px, Some(cache))
-                    .map_err(crop_error)?;
+            // A scan folder that cannot be listed is the user's error, before any rendering.
+            source.discover().map_err(CliError::user)?;
+            let crops = ScanCrops::new(&lib, &source, config.crops.clone(), size_px, Some(cache))
+                .map_err(crop_error)?;
             let ids: Vec<String> = crops
                 .class_ids()
                 .into_iter()

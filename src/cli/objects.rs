@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use serde_json::{Value, json};
 
-use handme::assets;
+use handme::assets::{self, ScanSource};
 
 use super::{CliError, Outcome};
 
@@ -17,10 +17,10 @@ struct Shape {
     mass_kg: f64,
 }
 
-/// The shape of a YCB scan: its visual mesh and the mass of its URDF (what the simulation
-/// uses with `--assets`).
-fn scan_shape(entry: &assets::YcbEntry) -> Result<Shape, CliError> {
-    let object = assets::load_ycb(entry).map_err(CliError::user)?;
+/// The shape of a scan: its visual mesh and the mass of its URDF (what the simulation uses
+/// with `--assets`).
+fn scan_shape(source: &ScanSource, entry: &assets::ScanEntry) -> Result<Shape, CliError> {
+    let object = source.load(entry).map_err(CliError::user)?;
     let (lo, hi) = assets::Mesh::union_aabb_m(&object.visual).unwrap_or_default();
     Ok(Shape {
         triangles: object.visual.iter().map(|m| m.triangle_count()).sum(),
@@ -35,7 +35,9 @@ fn scan_shape(entry: &assets::YcbEntry) -> Result<Shape, CliError> {
 /// in the JSON), and scans without a class too.
 pub fn run(check: bool, scan_dirs: &[PathBuf]) -> Result<Outcome, CliError> {
     let lib = super::library()?;
-    let scans: BTreeMap<String, assets::YcbEntry> = assets::discover_ycb_in(scan_dirs)
+    let scan_source = ScanSource::ycb(scan_dirs);
+    let scans: BTreeMap<String, assets::ScanEntry> = scan_source
+        .discover()
         .map_err(CliError::user)?
         .into_iter()
         .map(|e| (e.id.clone(), e))
@@ -51,15 +53,19 @@ pub fn run(check: bool, scan_dirs: &[PathBuf]) -> Result<Outcome, CliError> {
     ));
     for class in lib.classes() {
         let report = reports.get(&class.id);
-        let scan = class.ycb.as_ref().and_then(|y| scans.get(y));
-        let source = if scan.is_some() { "ycb" } else { "proxy" };
+        let scan = scan_source.class_scan_id(class).and_then(|y| scans.get(y));
+        let source = if scan.is_some() {
+            scan_source.name()
+        } else {
+            "proxy"
+        };
         let proxy = Shape {
             triangles: report.map_or(0, |r| r.triangles),
             extents_m: report.map(|r| r.extents_m).unwrap_or([f64::NAN; 3]),
             mass_kg: report.map_or(f64::NAN, |r| r.mass_kg),
         };
         let shown = match scan {
-            Some(s) => scan_shape(s)?,
+            Some(s) => scan_shape(&scan_source, s)?,
             None => proxy,
         };
         let extents_m = shown.extents_m;
@@ -108,16 +114,17 @@ pub fn run(check: bool, scan_dirs: &[PathBuf]) -> Result<Outcome, CliError> {
     let claimed: Vec<&str> = lib
         .classes()
         .iter()
-        .filter_map(|c| c.ycb.as_deref())
+        .filter_map(|c| scan_source.class_scan_id(c))
         .collect();
-    let unclaimed: Vec<&assets::YcbEntry> = scans
+    let unclaimed: Vec<&assets::ScanEntry> = scans
         .values()
         .filter(|e| !claimed.contains(&e.id.as_str()))
         .collect();
     for e in &unclaimed {
         text.push_str(&format!(
-            "{:<22} ycb    (scan without a class file: no verbs)\n",
-            e.id
+            "{:<22} {:<6} (scan without a class file: no verbs)\n",
+            e.id,
+            scan_source.name()
         ));
     }
 

@@ -289,7 +289,8 @@ pub fn gallery(
 ) -> Result<Outcome, CliError> {
     let t0 = Instant::now();
     let lib = library()?;
-    let entries = render::gallery_entries(&lib, scan_dirs).map_err(render_error)?;
+    let scans = handme::assets::ScanSource::ycb(scan_dirs);
+    let entries = render::gallery_entries(&lib, &scans).map_err(render_error)?;
     let mut renderer = Renderer::new(
         RenderConfig {
             adapter: adapter_choice(adapter),
@@ -319,7 +320,7 @@ pub fn gallery(
         .iter()
         .map(|e| json!({"id": e.label, "source": e.source}))
         .collect();
-    let n_ycb = entries.iter().filter(|e| e.source == "ycb").count();
+    let n_scans = entries.iter().filter(|e| e.source == scans.name()).count();
     Ok(Outcome::ok(
         json!({
             "classes": classes,
@@ -332,7 +333,7 @@ pub fn gallery(
             "{}: {} classes ({} real scans), {}x{} px\n",
             out.display(),
             entries.len(),
-            n_ycb,
+            n_scans,
             sheet.width(),
             sheet.height()
         ),

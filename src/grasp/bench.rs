@@ -1,8 +1,7 @@
 //! Scripted grasps from scene files, and the grasp benchmark: every graspable class (and,
-//! given assets folders, every YCB scan in them) in seeded scenes with distractors.
+//! given a scan source, every scan it finds) in seeded scenes with distractors.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 use std::time::Instant;
 
 use nalgebra::Isometry3;
@@ -10,8 +9,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::assets::{ObjectLibrary, RobotModel, discover_ycb_in, load_robot, load_ycb};
+use crate::assets::{ObjectLibrary, RobotModel, ScanEntry, ScanSource, load_robot};
 use crate::scene::{Sample, Scene, load_scene};
+use crate::seed::grasp_trial_seed;
 use crate::sim::{ObjectSpec, PlacedObject, World, WorldConfig};
 
 use super::error::GraspError;
@@ -176,43 +176,24 @@ fn tally(result: &mut ClassResult, o: &GraspOutcome) {
 
 /// Grasps every graspable class of `lib` `trials_per_class` times in seeded scenes built on
 /// [`BENCH_SCENE`] (its table and robot; the target and two distractors placed in its
-/// sample region). Every YCB scan of `assets` (assets folders with `ycb/`, later ones
-/// overriding: [`crate::assets::discover_ycb_in`]; the command line gives the bundled
-/// `objects/` first) is grasped as well (in place of a proxy, beside two proxy distractors). `classes` restricts the run to those
-/// class ids and `ycb:<id>` scans (all when empty); an id that names neither is an
-/// [`GraspError::InvalidArgument`].
+/// sample region). Every scan of `scans` (the command line's: the bundled YCB scans, then
+/// `--assets`, later ones overriding) is grasped as well (in place of a proxy, beside two
+/// proxy distractors). `classes` restricts the run to those class ids and
+/// `<source>:<id>` scans ([`ScanSource::qualified_id`], e.g. `ycb:025_mug`; all when
+/// empty); an id that names neither is an [`GraspError::InvalidArgument`]. A scan that is
+/// found but does not load is an error naming its folder and the file that failed.
 pub fn grasp_bench(
     lib: &ObjectLibrary,
     trials_per_class: usize,
     seed: u64,
-    assets: &[PathBuf],
+    scans: &ScanSource,
     classes: &[String],
     cfg: &GraspConfig,
 ) -> Result<GraspBenchReport, GraspError> {
     let wall = Instant::now();
-    // A misspelt class would otherwise just be left out of the report.
-    let ycb_ids: Vec<String> = discover_ycb_in(assets)
-        .map(|es| es.into_iter().map(|e| format!("ycb:{}", e.id)).collect())
-        .unwrap_or_default();
-    for c in classes {
-        let known = if c.starts_with("ycb:") {
-            ycb_ids.contains(c)
-        } else {
-            lib.classes().iter().any(|k| &k.id == c)
-        };
-        if !known {
-            return Err(GraspError::InvalidArgument {
-                function: "grasp_bench".into(),
-                field: "classes".into(),
-                value: c.clone(),
-                expected: if c.starts_with("ycb:") {
-                    "`ycb:<id>` of a scan under the assets' ycb/ folder (and assets given)".into()
-                } else {
-                    "an object class id of the library".into()
-                },
-            });
-        }
-    }
+    // Found once: a folder that cannot be read is an error here, not an unknown class.
+    let entries = scans.discover()?;
+    check_classes(lib, scans, &entries, classes)?;
     let scene_path = crate::data::data_path(BENCH_SCENE)?;
     let base = load_scene(&scene_path)?;
     let model = scene_robot(&base)?;
@@ -241,7 +222,7 @@ pub fn grasp_bench(
             setup_errors: 0,
         };
         for t in 0..trials_per_class {
-            let trial_seed = seed.wrapping_mul(1000).wrapping_add(t as u64);
+            let trial_seed = grasp_trial_seed(seed, t as u64);
             let scene = bench_scene(&base, std::slice::from_ref(&class.id), trial_seed, &mut rng);
             let (mut world, placed) =
                 match World::from_scene(&scene, lib, trial_seed, WorldConfig::default()) {
@@ -269,13 +250,14 @@ pub fn grasp_bench(
         res.success_rate = res.successes as f64 / res.trials.max(1) as f64;
         per_class.push(res);
     }
-    if !assets.is_empty() {
-        ycb_trials(
+    if !entries.is_empty() {
+        scan_trials(
             lib,
             &base,
             &model,
             world_from_base,
-            assets,
+            scans,
+            &entries,
             trials_per_class,
             seed,
             classes,
@@ -318,16 +300,63 @@ pub fn grasp_bench(
     })
 }
 
-/// The YCB part of [`grasp_bench`]: each scan dropped into a scene with two proxy
-/// distractors. A scan whose proxy class is ungraspable is listed in `excluded` under its
-/// `ycb:<id>` with the proxy's reason; a scan that does not load is an error.
+/// Checks that every id of `classes` names a class of `lib` or a scan of `entries` (as
+/// `<source>:<id>`): a misspelt class would otherwise just be left out of the report.
+fn check_classes(
+    lib: &ObjectLibrary,
+    scans: &ScanSource,
+    entries: &[ScanEntry],
+    classes: &[String],
+) -> Result<(), GraspError> {
+    let prefix = scans.qualified_id("");
+    for c in classes {
+        let known = if c.starts_with(&prefix) {
+            entries.iter().any(|e| &scans.qualified_id(&e.id) == c)
+        } else {
+            lib.classes().iter().any(|k| &k.id == c)
+        };
+        if !known {
+            return Err(GraspError::InvalidArgument {
+                function: "grasp_bench".into(),
+                field: "classes".into(),
+                value: c.clone(),
+                expected: if c.starts_with(&prefix) {
+                    format!(
+                        "`{prefix}<id>` of a scan found in {}",
+                        folder_list(&scans.roots())
+                    )
+                } else {
+                    "an object class id of the library".into()
+                },
+            });
+        }
+    }
+    Ok(())
+}
+
+/// `a, b` of the folders, or `no folders given`.
+fn folder_list(dirs: &[std::path::PathBuf]) -> String {
+    if dirs.is_empty() {
+        return "no folders (none given)".into();
+    }
+    dirs.iter()
+        .map(|d| d.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The scans' part of [`grasp_bench`]: each scan dropped into a scene with two proxy
+/// distractors. Every scan in the run is loaded first, so a broken one is an error naming its
+/// folder even when its proxy class is ungraspable; such a scan is then listed in `excluded`
+/// under its `<source>:<id>` with the proxy's reason.
 #[allow(clippy::too_many_arguments)]
-fn ycb_trials(
+fn scan_trials(
     lib: &ObjectLibrary,
     base: &Scene,
     model: &RobotModel,
     world_from_base: Isometry3<f64>,
-    assets: &[PathBuf],
+    scans: &ScanSource,
+    entries: &[ScanEntry],
     trials_per_class: usize,
     seed: u64,
     classes: &[String],
@@ -337,41 +366,31 @@ fn ycb_trials(
     outcomes: &mut Vec<GraspOutcome>,
     excluded: &mut Vec<(String, String)>,
 ) -> Result<(), GraspError> {
-    let entries = discover_ycb_in(assets).map_err(|e| GraspError::InvalidArgument {
-        function: "grasp_bench".into(),
-        field: "assets".into(),
-        value: assets
-            .iter()
-            .map(|d| d.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
-        expected: format!("folders with ycb/ scans ({e})"),
-    })?;
     for entry in entries {
-        // The proxy class with this YCB id decides graspability and friction.
+        // The proxy class with this scan id decides graspability and friction.
         let class = lib
             .classes()
             .iter()
-            .find(|c| c.ycb.as_deref() == Some(entry.id.as_str()));
-        let id = format!("ycb:{}", entry.id);
+            .find(|c| scans.class_scan_id(c) == Some(entry.id.as_str()));
+        let id = scans.qualified_id(&entry.id);
         if !classes.is_empty() && !classes.contains(&id) {
             continue;
         }
+        // A scan that is there but broken is an error, never a quiet gap in the report.
+        let obj = scans.load(entry)?;
         if let Some(c) = class
             && !c.graspable
         {
             excluded.push((id, c.ungraspable_reason.clone().unwrap_or_default()));
             continue;
         }
-        // A scan that is there but broken is an error, never a quiet gap in the report.
-        let obj = load_ycb(&entry)?;
         let (friction, restitution) = class
             .map(|c| (c.friction, c.restitution))
             .unwrap_or((0.7, 0.1));
-        let mut spec = ObjectSpec::from_ycb(&obj, friction, restitution).map_err(|e| {
+        let mut spec = ObjectSpec::from_scan(&obj, friction, restitution).map_err(|e| {
             GraspError::InvalidArgument {
                 function: "grasp_bench".into(),
-                field: "assets".into(),
+                field: "scans".into(),
                 value: entry.dir.display().to_string(),
                 expected: format!("a scan that can be simulated ({e})"),
             }
@@ -386,7 +405,7 @@ fn ycb_trials(
             setup_errors: 0,
         };
         for t in 0..trials_per_class {
-            let trial_seed = seed.wrapping_mul(1000).wrapping_add(t as u64);
+            let trial_seed = grasp_trial_seed(seed, t as u64);
             let mut scene = bench_scene(base, &[], trial_seed, rng);
             if let Some(s) = &mut scene.objects.sample {
                 s.region_max_xy_m[1] = 0.0;

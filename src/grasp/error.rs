@@ -21,9 +21,9 @@ pub enum GraspError {
     /// A URDF or kinematics error.
     #[error(transparent)]
     Urdf(#[from] crate::assets::UrdfError),
-    /// A YCB scan could not be loaded (it names the scan and the file).
+    /// A scan could not be found or loaded (it names the folder and the file).
     #[error(transparent)]
-    Scan(#[from] crate::assets::YcbError),
+    Scan(#[from] crate::assets::ScanError),
     /// An object class could not be built.
     #[error(transparent)]
     Object(#[from] crate::assets::ObjectError),

@@ -689,7 +689,7 @@ fn plan_grasp(
     for (rank, c) in cands.iter().take(cfg.max_candidates_tried).enumerate() {
         for cand in [c.clone(), flipped(c)] {
             let ik = IkOptions {
-                seed: seed ^ (rank as u64) << 8,
+                seed: crate::seed::xor_seed(seed, rank as u64, 8),
                 ..cfg.ik.clone()
             };
             let g = cand.world_from_tcp;
@@ -730,7 +730,7 @@ fn plan_grasp(
             };
             any_ik = true;
             let pcfg = PlannerConfig {
-                seed: seed ^ (rank as u64),
+                seed: crate::seed::xor_seed(seed, rank as u64, 0),
                 ..cfg.planner.clone()
             };
             // The start may sit within the transit margin (e.g. home close to the table):

@@ -189,7 +189,7 @@ impl CropSource for SyntheticCrops {
             ((h >> 8) & 0xff) as u8 / 3,
             ((h >> 16) & 0xff) as u8 / 3,
         ];
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ h);
+        let mut rng = ChaCha8Rng::seed_from_u64(crate::seed::xor_seed(seed, h, 0));
         let s = self.size as i32;
         let mark = (s / 4).max(3);
         let out = (0..n)
@@ -267,7 +267,10 @@ impl CropSource for MemoCrops<'_> {
 /// The seed of a class's crops: it depends on the run seed and the class id only, not on the
 /// order of the classes.
 pub(crate) fn crop_seed(seed: u64, class_id: &str, stream: u64) -> u64 {
-    sub_seed(seed ^ fnv1a(class_id.as_bytes()), stream)
+    sub_seed(
+        crate::seed::xor_seed(seed, fnv1a(class_id.as_bytes()), 0),
+        stream,
+    )
 }
 
 /// `n` crops of `class_id` from `crops`; a source that fails or returns another count is an

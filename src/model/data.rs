@@ -47,13 +47,8 @@ pub(crate) fn choose<'a, T>(items: &'a [T], rng: &mut ChaCha8Rng) -> Option<&'a 
     }
 }
 
-/// Mixes a seed with a stream id, so that each use of randomness has its own stream.
-pub(crate) fn sub_seed(seed: u64, stream: u64) -> u64 {
-    let mut z = seed ^ stream.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+/// The model's seed mixer (it lives in [`crate::seed`] with the crate's others).
+pub(crate) use crate::seed::sub_seed;
 
 /// How training pairs are drawn.
 #[derive(Config, Debug)]

@@ -32,7 +32,7 @@ pub use eval::{
 pub use inference::{EmbeddingModel, bundled_model_dir};
 pub use model::{ImageEncoder, ImageEncoderConfig, ModelConfig, RetrievalModel, TextEncoder};
 pub use render_crops::{
-    CropRenderConfig, CropStyle, RENDER_CROPS_VERSION, RenderedCrops, YcbScanCrops, class_records,
+    CropRenderConfig, CropStyle, RENDER_CROPS_VERSION, RenderedCrops, ScanCrops, class_records,
     default_crop_cache_dir,
 };
 pub use sheet::write_contact_sheet;

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::ClassRecord;
 use super::crops::{CachedCrops, CropError, CropSource, fnv1a};
 use super::data::sub_seed;
-use crate::assets::{Mesh, ObjectLibrary, YcbEntry, load_ycb};
+use crate::assets::{Mesh, ObjectLibrary, ScanEntry, ScanSource};
 use crate::render::{
     BatchConfig, BatchView, Camera, CropConfig, CropMode, DrawItem, FIRST_OBJECT_ID, ID_TABLE,
     Intrinsics, Lighting, MeshId, RenderConfig, Renderer, box_mesh, crops_from_frame,
@@ -409,35 +409,39 @@ pub fn class_records(library: &ObjectLibrary) -> Vec<ClassRecord> {
         .collect()
 }
 
-/// Renders crops of real YCB scans (`load_ycb`), one scan per class: class ids are the
+/// Renders crops of real scans (a [`ScanSource`]'s), one scan per class: class ids are the
 /// proxy classes' ids (their nouns and verbs), each mapped to the scan its class file names.
 /// Crop `i` of `(class, n, seed)` shows the scan from its own seeded viewpoint and light.
-pub struct YcbScanCrops {
-    scans: BTreeMap<String, YcbEntry>,
+pub struct ScanCrops {
+    source: ScanSource,
+    scans: BTreeMap<String, ScanEntry>,
     loaded: RefCell<HashMap<String, Vec<Mesh>>>,
     inner: CropRenderer,
     cache: Option<PathBuf>,
 }
 
-impl YcbScanCrops {
-    /// A source for the classes of `library` whose `ycb` id is among `entries` (from
-    /// [`crate::assets::discover_ycb`]), rendering `size_px` crops with `settings`.
+impl ScanCrops {
+    /// A source for the classes of `library` whose scan id is among the scans `source`
+    /// finds, rendering `size_px` crops with `settings`. Scans that cannot be listed are an
+    /// error naming the folder.
     pub fn new(
         library: &ObjectLibrary,
-        entries: &[YcbEntry],
+        source: &ScanSource,
         settings: CropRenderConfig,
         size_px: u32,
         cache: Option<PathBuf>,
     ) -> Result<Self, CropError> {
+        let entries = source.discover()?;
         let mut scans = BTreeMap::new();
         for c in library.classes() {
-            if let Some(y) = &c.ycb
-                && let Some(e) = entries.iter().find(|e| &e.id == y)
+            if let Some(y) = source.class_scan_id(c)
+                && let Some(e) = entries.iter().find(|e| e.id == y)
             {
                 scans.insert(c.id.clone(), e.clone());
             }
         }
         Ok(Self {
+            source: source.clone(),
             scans,
             loaded: RefCell::new(HashMap::new()),
             inner: CropRenderer::new(settings, size_px)?,
@@ -450,7 +454,7 @@ impl YcbScanCrops {
         self.scans.keys().cloned().collect()
     }
 
-    /// The YCB id of a class's scan.
+    /// The id of a class's scan (its YCB id for YCB scans).
     pub fn scan_id(&self, class_id: &str) -> Option<&str> {
         self.scans.get(class_id).map(|e| e.id.as_str())
     }
@@ -464,11 +468,13 @@ impl YcbScanCrops {
         if let Some(m) = self.loaded.borrow().get(class_id) {
             return Ok(m.clone());
         }
-        let entry = self
-            .scans
-            .get(class_id)
-            .ok_or_else(|| format!("class `{class_id}` has no YCB scan in the assets folder"))?;
-        let obj = load_ycb(entry)?;
+        let entry = self.scans.get(class_id).ok_or_else(|| {
+            format!(
+                "class `{class_id}` has no {} scan in the assets folder",
+                self.source.name()
+            )
+        })?;
+        let obj = self.source.load(entry)?;
         self.loaded
             .borrow_mut()
             .insert(class_id.to_string(), obj.visual.clone());
@@ -485,25 +491,24 @@ impl YcbScanCrops {
         self.inner.render(&subjects, sub_seed(seed, 0x5eed))
     }
 
-    fn content_hash(entry: &YcbEntry) -> Result<u64, CropError> {
+    fn content_hash(entry: &ScanEntry) -> Result<u64, CropError> {
         let bytes = std::fs::read(&entry.visual_obj)
             .map_err(|e| format!("{}: {e}", entry.visual_obj.display()))?;
         Ok(fnv1a(&bytes) ^ fnv1a(entry.id.as_bytes()))
     }
 }
 
-impl CropSource for YcbScanCrops {
+impl CropSource for ScanCrops {
     fn crops(&self, class_id: &str, n: usize, seed: u64) -> Result<Vec<RgbImage>, CropError> {
         let render = |c: &str, n: usize, s: u64| self.render(c, n, s);
         match &self.cache {
             None => render(class_id, n, seed),
             Some(dir) => {
-                let entry = self
-                    .scans
-                    .get(class_id)
-                    .ok_or_else(|| format!("class `{class_id}` has no YCB scan"))?;
+                let entry = self.scans.get(class_id).ok_or_else(|| {
+                    format!("class `{class_id}` has no {} scan", self.source.name())
+                })?;
                 let key = cache_key(
-                    "ycb",
+                    self.source.name(),
                     Self::content_hash(entry)?,
                     self.inner.settings.key_hash(self.inner.size_px),
                 );

@@ -2,7 +2,6 @@
 //! three-quarter view fitted to its bounds, its id written under it.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 
 use image::{Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -13,29 +12,30 @@ use super::error::RenderError;
 use super::font::{GLYPH_H, draw_text, text_width};
 use super::renderer::Renderer;
 use super::scene::{DrawItem, Lighting, RenderScene};
-use crate::assets::{self, Mesh, ObjectLibrary};
+use crate::assets::{self, Mesh, ObjectLibrary, ScanSource};
 
 /// One tile of a contact sheet.
 #[derive(Clone, Debug)]
 pub struct GalleryEntry {
     /// The label (the class id).
     pub label: String,
-    /// Where the meshes came from: `proxy` or `ycb`.
+    /// Where the meshes came from: `proxy` or the scan source's name (`ycb`).
     pub source: String,
     /// The meshes, in one frame.
     pub meshes: Vec<Mesh>,
 }
 
-/// Every class of `lib`, sorted by id: the real scan when one of `assets_dirs` (folders with
-/// `ycb/`, later ones overriding, see [`assets::discover_ycb_in`]) has the class's YCB id,
-/// else the nominal proxy.
+/// Every class of `lib`, sorted by id: the real scan when `scans` has the class's scan id
+/// (its `source` is then the scan source's name, `ycb`), else the nominal proxy.
 pub fn gallery_entries(
     lib: &ObjectLibrary,
-    assets_dirs: &[PathBuf],
+    source: &ScanSource,
 ) -> Result<Vec<GalleryEntry>, RenderError> {
-    let scans: BTreeMap<String, assets::YcbEntry> = assets::discover_ycb_in(assets_dirs)
+    let scans: BTreeMap<String, assets::ScanEntry> = source
+        .discover()
         .map_err(|e| RenderError::Setup {
-            file: assets_dirs
+            file: source
+                .roots()
                 .iter()
                 .map(|d| d.display().to_string())
                 .collect::<Vec<_>>()
@@ -47,14 +47,14 @@ pub fn gallery_entries(
         .collect();
     let mut out = Vec::new();
     for class in lib.classes() {
-        let scan = class.ycb.as_ref().and_then(|y| scans.get(y));
+        let scan = source.class_scan_id(class).and_then(|y| scans.get(y));
         let (source, meshes) = match scan {
             Some(entry) => {
-                let obj = assets::load_ycb(entry).map_err(|e| RenderError::Setup {
+                let obj = source.load(entry).map_err(|e| RenderError::Setup {
                     file: entry.dir.display().to_string(),
                     message: e.to_string(),
                 })?;
-                ("ycb", obj.visual)
+                (source.name(), obj.visual)
             }
             None => {
                 let inst = class.build_nominal().map_err(|e| RenderError::Setup {

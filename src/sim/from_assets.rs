@@ -1,12 +1,12 @@
 //! Conversions from the asset and scene types into the plain specs of the physics world:
-//! URDF robots, object-library instances, YCB scans and the scene's table.
+//! URDF robots, object-library instances, real scans ([`crate::assets::ScanSource`]) and the scene's table.
 
 use std::collections::BTreeMap;
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::assets::{
-    self, Geometry, JointKind as UrdfJointKind, ObjectInstance, RobotModel, YcbObject,
+    self, Geometry, JointKind as UrdfJointKind, ObjectInstance, RobotModel, ScanObject,
 };
 use crate::scene;
 
@@ -265,12 +265,12 @@ impl ObjectSpec {
         }
     }
 
-    /// The object of a real YCB scan: its V-HACD collision pieces (scan frame), the mass
+    /// The object of a real scan ([`crate::assets::ScanSource::load`]): its V-HACD collision pieces (scan frame), the mass
     /// from its URDF, and centre of mass and inertia of the pieces' hulls at uniform density.
     ///
     /// Errors: no collision pieces, no mass, or degenerate pieces.
-    pub fn from_ycb(
-        object: &YcbObject,
+    pub fn from_scan(
+        object: &ScanObject,
         friction: f64,
         restitution: f64,
     ) -> Result<ObjectSpec, SimError> {

@@ -10,8 +10,8 @@
 //!   ([`ObjectSpec::from_instance`]), dropped and settled ([`PlacedObject`] says which world
 //!   object is which instance).
 //! - [`World::new`] + [`World::add_object`] / [`World::place_sampled`] over plain specs
-//!   ([`ArticulationSpec`], [`ObjectSpec`], [`TableSpec`]), e.g. for tests or real YCB scans
-//!   ([`ObjectSpec::from_ycb`]).
+//!   ([`ArticulationSpec`], [`ObjectSpec`], [`TableSpec`]), e.g. for tests or real scans
+//!   ([`ObjectSpec::from_scan`]).
 //!
 //! Conventions: z up, SI units, poses `world_from_x`; the flange is
 //! [`WorldConfig::flange_link`] (`iiwa_flange`; the bundled gripper's TCP is 0.110 m beyond

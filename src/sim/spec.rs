@@ -2,7 +2,7 @@
 //!
 //! These are deliberately independent of the URDF loader and the object library; the
 //! conversions from those live beside them (`ArticulationSpec::from_robot`,
-//! `ObjectSpec::from_instance`, `ObjectSpec::from_ycb`, `TableSpec::from_scene`).
+//! `ObjectSpec::from_instance`, `ObjectSpec::from_scan`, `TableSpec::from_scene`).
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 

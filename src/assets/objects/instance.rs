@@ -220,7 +220,7 @@ impl ObjectClass {
     /// which the proxies are authored to match.
     pub fn scan_instance(
         &self,
-        scan: &crate::assets::YcbObject,
+        scan: &crate::assets::ScanObject,
     ) -> Result<ObjectInstance, ObjectError> {
         let err = |message: String| ObjectError::Scan {
             class: self.id.clone(),

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::class::ObjectClass;
 use super::error::{FileIssue, ObjectError};
+use crate::assets::ScanSource;
 
 /// A class whose instances are a real scan, and which scan.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -66,30 +67,38 @@ impl ObjectLibrary {
         assets_dirs: &[PathBuf],
         only: Option<&[String]>,
     ) -> Result<Vec<String>, ObjectError> {
-        let entries = crate::assets::discover_ycb_in(assets_dirs).map_err(|e| {
-            let path = match &e {
-                crate::assets::YcbError::ReadDir { path, .. } => path.clone(),
-                _ => assets_dirs.first().cloned().unwrap_or_default(),
-            };
-            ObjectError::Scan {
-                class: "-".into(),
-                path,
-                message: e.to_string(),
-            }
+        self.use_scans_of_source(&ScanSource::ycb(assets_dirs), only)
+    }
+
+    /// Swaps in the scans of `source` for the classes whose class file names one (those in
+    /// `only`, all when `None`); returns the ids of the classes now using a scan. A scan that
+    /// is there but does not load is an error naming its folder.
+    pub fn use_scans_of_source(
+        &mut self,
+        source: &ScanSource,
+        only: Option<&[String]>,
+    ) -> Result<Vec<String>, ObjectError> {
+        let entries = source.discover().map_err(|e| ObjectError::Scan {
+            class: "-".into(),
+            path: e
+                .path()
+                .map(Path::to_path_buf)
+                .or_else(|| source.roots().first().cloned())
+                .unwrap_or_default(),
+            message: e.to_string(),
         })?;
         let mut used = Vec::new();
         for class in &mut self.classes {
             if only.is_some_and(|ids| !ids.contains(&class.id)) {
                 continue;
             }
-            let Some(entry) = class
-                .ycb
-                .as_ref()
-                .and_then(|id| entries.iter().find(|e| &e.id == id))
+            let Some(entry) = source
+                .class_scan_id(class)
+                .and_then(|id| entries.iter().find(|e| e.id == id))
             else {
                 continue;
             };
-            let scan = crate::assets::load_ycb(entry).map_err(|e| ObjectError::Scan {
+            let scan = source.load(entry).map_err(|e| ObjectError::Scan {
                 class: class.id.clone(),
                 path: entry.dir.clone(),
                 message: e.to_string(),
