@@ -143,7 +143,8 @@ fn good_scene_round_trips() {
     let k = top.intrinsics();
     assert_eq!(
         (k.fx_px, k.fy_px, k.cx_px, k.cy_px),
-        (300.0, 310.0, 160.0, 120.0)
+        // The file's principal point is corner-based; intrinsics put pixel centres at integers.
+        (300.0, 310.0, 159.5, 119.5)
     );
     assert_eq!(
         (k.width_px, k.height_px, top.near_m, top.far_m),
@@ -207,7 +208,8 @@ fn camera_convention_is_opencv() {
     let k = front.intrinsics();
     // fov 55 deg over 480 px: fy = 240 / tan(27.5 deg).
     assert!((k.fy_px - 240.0 / 27.5f64.to_radians().tan()).abs() < 1e-9);
-    assert_eq!((k.cx_px, k.cy_px), (320.0, 240.0));
+    // The image centre of 640 x 480, pixel (0, 0)'s centre at (0, 0).
+    assert_eq!((k.cx_px, k.cy_px), (319.5, 239.5));
     // The look-at point lands on the principal point; a point above it lands higher in the
     // image (smaller v); a point to the camera's right (world -y when looking along -x) has
     // larger u.

@@ -344,29 +344,7 @@ pub fn grasp_object(
             value: target.to_string(),
             expected: format!("an object index < {}", world.num_objects()),
         })?;
-    let mut out = GraspOutcome {
-        object: name,
-        class_id: target_object.class_id.to_string(),
-        success: false,
-        failure: None,
-        lift_m: 0.0,
-        lowest_above_table_m: 0.0,
-        plan_ms: 0.0,
-        sim_s: 0.0,
-        wall_s: 0.0,
-        exec_wall_s: 0.0,
-        candidates: 0,
-        candidate_rank: None,
-        approach: None,
-        width_m: None,
-        finger_contacts: [false; 2],
-        closed_width_m: None,
-        contacts_after_close: [false; 2],
-        tracking_error_max_rad: 0.0,
-        tracking_error_rms_rad: 0.0,
-        knocked_off: Vec::new(),
-        detail: String::new(),
-    };
+    let mut out = GraspOutcome::unplanned(name, target_object.class_id);
     let table_top = world.table().top_height_m;
     let rest_low = lowest_z(world, target);
 
@@ -393,6 +371,85 @@ pub fn grasp_object(
     out.width_m = Some(plan.cand.width_m);
 
     // ---- execution ----
+    let exec = execute(
+        world,
+        model,
+        world_from_base,
+        target,
+        &plan,
+        rest_low,
+        cfg,
+        &mut out,
+    )?;
+    if let Some(e) = exec.sim_error {
+        out.failure = Some(FailureReason::SimUnstable);
+        out.detail = e.to_string();
+        out.wall_s = wall.elapsed().as_secs_f64();
+        return Ok(out);
+    }
+
+    // ---- outcome ----
+    judge(
+        world, target, &exec, rest_low, table_top, &plan, cfg, &mut out,
+    );
+    out.wall_s = wall.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+impl GraspOutcome {
+    /// The outcome before planning: nothing tried, nothing measured.
+    fn unplanned(object: String, class_id: &str) -> Self {
+        GraspOutcome {
+            object,
+            class_id: class_id.to_string(),
+            success: false,
+            failure: None,
+            lift_m: 0.0,
+            lowest_above_table_m: 0.0,
+            plan_ms: 0.0,
+            sim_s: 0.0,
+            wall_s: 0.0,
+            exec_wall_s: 0.0,
+            candidates: 0,
+            candidate_rank: None,
+            approach: None,
+            width_m: None,
+            finger_contacts: [false; 2],
+            closed_width_m: None,
+            contacts_after_close: [false; 2],
+            tracking_error_max_rad: 0.0,
+            tracking_error_rms_rad: 0.0,
+            knocked_off: Vec::new(),
+            detail: String::new(),
+        }
+    }
+}
+
+/// What [`execute`] leaves for [`judge`].
+struct Execution {
+    /// The other objects on the table before the motion.
+    others: Vec<usize>,
+    /// The highest the target's lowest point got (m, world z).
+    max_lowest: f64,
+    /// An arm link that touched something during the motion.
+    arm_hit: Option<String>,
+    /// The simulation's error, when it stopped the motion (a `sim_unstable` failure).
+    sim_error: Option<SimError>,
+}
+
+/// The motions of a planned grasp: transit, approach, close at a bounded speed, squeeze,
+/// lift and hold. Fills `out`'s execution fields (timing, closing, tracking).
+#[allow(clippy::too_many_arguments)]
+fn execute(
+    world: &mut World,
+    model: &RobotModel,
+    world_from_base: Isometry3<f64>,
+    target: usize,
+    plan: &Plan,
+    rest_low: f64,
+    cfg: &GraspConfig,
+    out: &mut GraspOutcome,
+) -> Result<Execution, GraspError> {
     let t_exec = Instant::now();
     let sim0 = world.time_s();
     let others: Vec<usize> = (0..world.num_objects())
@@ -470,19 +527,34 @@ pub fn grasp_object(
     } else {
         0.0
     };
-    if let Err(e) = res {
-        out.failure = Some(FailureReason::SimUnstable);
-        out.detail = e.to_string();
-        out.wall_s = wall.elapsed().as_secs_f64();
-        return Ok(out);
-    }
+    Ok(Execution {
+        others,
+        max_lowest,
+        arm_hit: tracker.arm_hit,
+        sim_error: res.err(),
+    })
+}
 
-    // ---- outcome ----
+/// Scores an executed grasp into `out`: lift, contacts, objects knocked off, success, and
+/// the failure reason with its detail.
+#[allow(clippy::too_many_arguments)]
+fn judge(
+    world: &World,
+    target: usize,
+    exec: &Execution,
+    rest_low: f64,
+    table_top: f64,
+    plan: &Plan,
+    cfg: &GraspConfig,
+    out: &mut GraspOutcome,
+) {
+    let max_lowest = exec.max_lowest;
     let low = lowest_z(world, target);
     out.lowest_above_table_m = low - table_top;
     out.lift_m = low - rest_low;
     out.finger_contacts = finger_contacts(world, target);
-    out.knocked_off = others
+    out.knocked_off = exec
+        .others
         .iter()
         .filter(|&&i| off_table(world, i))
         .filter_map(|&i| world.object_spec(i).map(|s| s.name.clone()))
@@ -501,7 +573,7 @@ pub fn grasp_object(
                 out.finger_contacts
             );
             FailureReason::Dropped
-        } else if let Some(hit) = &tracker.arm_hit {
+        } else if let Some(hit) = &exec.arm_hit {
             out.detail = format!("arm link touched {hit} during the motion");
             FailureReason::Collision
         } else {
@@ -517,8 +589,6 @@ pub fn grasp_object(
             FailureReason::Slipped
         });
     }
-    out.wall_s = wall.elapsed().as_secs_f64();
-    Ok(out)
 }
 
 /// The squeeze that holds object `target` grasped at `world_from_tcp` by friction:

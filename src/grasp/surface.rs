@@ -13,7 +13,7 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use crate::assets::Mesh;
+use crate::assets::{ConvexPiece, Mesh};
 
 use super::synthesis::{SurfacePoint, sample_surface};
 
@@ -35,39 +35,26 @@ impl Halfspaces {
     }
 }
 
-/// The convex hull of one piece's points as an outward-wound mesh and its planes; `None`
-/// for degenerate pieces (flat, or fewer than 4 points).
+/// The convex hull of one piece's points ([`ConvexPiece::hull`], wound outward) as a mesh
+/// and its planes, less its degenerate triangles; `None` for degenerate pieces (flat, or
+/// fewer than 4 points).
 fn hull(points: &[[f32; 3]]) -> Option<(Mesh, Halfspaces)> {
-    let pts: Vec<parry3d::math::Vector> = points
-        .iter()
-        .map(|p| parry3d::math::Vector::new(p[0], p[1], p[2]))
-        .collect();
-    let (v, t) = parry3d::transformation::try_convex_hull(&pts).ok()?;
-    if t.len() < 4 {
-        return None;
+    let hull = ConvexPiece {
+        points_m: points.to_vec(),
     }
-    let verts: Vec<Point3<f64>> = v
-        .iter()
-        .map(|p| Point3::new(f64::from(p.x), f64::from(p.y), f64::from(p.z)))
-        .collect();
-    let centre = verts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / verts.len() as f64;
-    let mut indices = Vec::with_capacity(t.len() * 3);
-    let mut planes = Vec::with_capacity(t.len());
-    for [a, b, c] in t {
+    .hull()?;
+    let verts: Vec<Point3<f64>> = hull.verts.iter().map(|&p| Point3::from(p)).collect();
+    let mut indices = Vec::with_capacity(hull.tris.len() * 3);
+    let mut planes = Vec::with_capacity(hull.tris.len());
+    for [a, b, c] in hull.tris {
         let (pa, pb, pc) = (verts[a as usize], verts[b as usize], verts[c as usize]);
-        let mut n = (pb - pa).cross(&(pc - pa));
+        let n = (pb - pa).cross(&(pc - pa));
         let len = n.norm();
         if len < 1e-12 {
             continue;
         }
-        n /= len;
-        // Wound outward: the normal points away from the hull's middle.
-        if n.dot(&(pa.coords - centre)) < 0.0 {
-            n = -n;
-            indices.extend([a, c, b]);
-        } else {
-            indices.extend([a, b, c]);
-        }
+        let n = n / len;
+        indices.extend([a, b, c]);
         planes.push((n, n.dot(&pa.coords)));
     }
     let lo = verts.iter().fold(Point3::from([f64::INFINITY; 3]), |a, p| {

@@ -228,9 +228,52 @@ pub fn synthesize(
         return Vec::new();
     }
     let (centroid, axes) = principal_axes(points);
-    let mut frames: Vec<(ApproachKind, Vector3<f64>, Vector3<f64>)> = Vec::new();
-    // Top-down: closing direction horizontal at yaws every 15 degrees over a half turn, plus
-    // the horizontal principal directions.
+    let mut frames = top_down_frames(&axes);
+    frames.extend(side_frames(centroid, &axes, robot_xy_m));
+    let mut out = Vec::new();
+    for (kind, a, c) in frames {
+        let frame = ApproachFrame {
+            kind,
+            a,
+            c,
+            x: c.cross(&a),
+            centroid,
+            // Table along the approach frame: world z = centroid.z - w * (a.z) ... for
+            // top-down w grows downwards; for side grasps the table limits TCP height.
+            centre_height: centroid.z - table_top_z_m,
+        };
+        let local = to_local(points, &frame);
+        for u0 in finger_positions(&local) {
+            if kind == ApproachKind::Side {
+                // u is vertical (x = c × a points up or down); the TCP height is centroid.z +
+                // u0 * x.z.
+                let h = frame.centre_height + u0 * frame.x.z;
+                if h < cfg.side_min_height_m {
+                    continue;
+                }
+            }
+            candidates_at(&local, &frame, u0, cfg, &mut out);
+        }
+    }
+    out.sort_by(|p, q| q.score.total_cmp(&p.score));
+    without_near_duplicates(out, cfg.max_candidates)
+}
+
+/// One approach being tried: its kind, approach `a` and closing `c` directions and the
+/// finger-width axis `x = c × a` (world), about the points' centroid, `centre_height` (m)
+/// above the table.
+struct ApproachFrame {
+    kind: ApproachKind,
+    a: Vector3<f64>,
+    c: Vector3<f64>,
+    x: Vector3<f64>,
+    centroid: Point3<f64>,
+    centre_height: f64,
+}
+
+/// Top-down approaches: closing direction horizontal at yaws every 15 degrees over a half
+/// turn, plus the horizontal principal directions.
+fn top_down_frames(axes: &Matrix3<f64>) -> Vec<(ApproachKind, Vector3<f64>, Vector3<f64>)> {
     let down = -Vector3::z();
     let mut yaws: Vec<f64> = (0..12)
         .map(|k| k as f64 * std::f64::consts::PI / 12.0)
@@ -242,14 +285,24 @@ pub fn synthesize(
             yaws.push(a.y.atan2(a.x));
         }
     }
-    for y in &yaws {
-        frames.push((
-            ApproachKind::TopDown,
-            down,
-            Vector3::new(y.cos(), y.sin(), 0.0),
-        ));
-    }
-    // Side: horizontal approaches facing away from the robot, closing horizontally.
+    yaws.iter()
+        .map(|y| {
+            (
+                ApproachKind::TopDown,
+                down,
+                Vector3::new(y.cos(), y.sin(), 0.0),
+            )
+        })
+        .collect()
+}
+
+/// Side approaches: horizontal approaches facing away from the robot, closing horizontally,
+/// each also pitched 30 degrees down.
+fn side_frames(
+    centroid: Point3<f64>,
+    axes: &Matrix3<f64>,
+    robot_xy_m: [f64; 2],
+) -> Vec<(ApproachKind, Vector3<f64>, Vector3<f64>)> {
     let to_obj = Vector3::new(centroid.x - robot_xy_m[0], centroid.y - robot_xy_m[1], 0.0);
     let base_yaw = to_obj.y.atan2(to_obj.x);
     let mut side_yaws: Vec<f64> = [-0.9, -0.45, 0.0, 0.45, 0.9]
@@ -270,6 +323,7 @@ pub fn synthesize(
             }
         }
     }
+    let mut frames = Vec::new();
     for y in &side_yaws {
         // Horizontal, and pitched 30 degrees down (easier for the wrist to reach).
         for pitch in [0.0f64, std::f64::consts::FRAC_PI_6] {
@@ -278,131 +332,150 @@ pub fn synthesize(
             frames.push((ApproachKind::Side, a, c));
         }
     }
+    frames
+}
 
+/// The points in the approach frame: `u` along `x`, `v` along the closing axis, `w` along
+/// the approach, from the centroid.
+fn to_local(points: &[SurfacePoint], frame: &ApproachFrame) -> Vec<Local> {
+    let (x, c, a) = (frame.x, frame.c, frame.a);
+    // Plain arithmetic: this runs for every point of every frame.
+    let (xa, ca, aa) = ([x.x, x.y, x.z], [c.x, c.y, c.z], [a.x, a.y, a.z]);
+    let o = [frame.centroid.x, frame.centroid.y, frame.centroid.z];
+    let mut local: Vec<Local> = Vec::with_capacity(points.len());
+    for s in points {
+        let d = [s.p.x - o[0], s.p.y - o[1], s.p.z - o[2]];
+        local.push(Local {
+            u: d[0] * xa[0] + d[1] * xa[1] + d[2] * xa[2],
+            v: d[0] * ca[0] + d[1] * ca[1] + d[2] * ca[2],
+            w: d[0] * aa[0] + d[1] * aa[1] + d[2] * aa[2],
+            nv: s.n.x * ca[0] + s.n.y * ca[1] + s.n.z * ca[2],
+        });
+    }
+    local
+}
+
+/// Positions along the finger-width axis: the middle, and towards the ends of long objects.
+fn finger_positions(local: &[Local]) -> Vec<f64> {
+    let (umin, umax) = local
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), l| {
+            (lo.min(l.u), hi.max(l.u))
+        });
+    let span_u = umax - umin;
+    let mut u0s = vec![(umin + umax) / 2.0];
+    let mut more = vec![0.0];
+    if span_u > 0.06 {
+        more.extend([0.3, 0.7].map(|f| umin + span_u * f));
+    }
+    // Positions closer than 5 mm to one already taken give the same grasps.
+    for u in more {
+        if u0s.iter().all(|t| (t - u).abs() > 0.005) {
+            u0s.push(u);
+        }
+    }
+    u0s
+}
+
+/// The candidates of one approach frame at finger position `u0`, at three depths, each pair
+/// of point clusters along the closing axis that fits the stroke, appended to `out`.
+fn candidates_at(
+    local: &[Local],
+    frame: &ApproachFrame,
+    u0: f64,
+    cfg: &SynthesisConfig,
+    out: &mut Vec<GraspCandidate>,
+) {
     let g = &cfg.gripper;
-    let mut out = Vec::new();
-    for (kind, a, c) in frames {
-        let x = c.cross(&a);
-        // Plain arithmetic: this runs for every point of every frame.
-        let (xa, ca, aa) = ([x.x, x.y, x.z], [c.x, c.y, c.z], [a.x, a.y, a.z]);
-        let o = [centroid.x, centroid.y, centroid.z];
-        let mut local: Vec<Local> = Vec::with_capacity(points.len());
-        for s in points {
-            let d = [s.p.x - o[0], s.p.y - o[1], s.p.z - o[2]];
-            local.push(Local {
-                u: d[0] * xa[0] + d[1] * xa[1] + d[2] * xa[2],
-                v: d[0] * ca[0] + d[1] * ca[1] + d[2] * ca[2],
-                w: d[0] * aa[0] + d[1] * aa[1] + d[2] * aa[2],
-                nv: s.n.x * ca[0] + s.n.y * ca[1] + s.n.z * ca[2],
-            });
+    // Every test of a candidate at u0 (finger and palm sweeps, contacts) looks only at
+    // points within the palm's or a finger's half width of u0: take those once.
+    let reach = g.palm_half_xy_m[0].max(g.finger_width_m / 2.0) + cfg.clearance_m;
+    let near: Vec<Local> = local
+        .iter()
+        .filter(|l| (l.u - u0).abs() < reach)
+        .copied()
+        .collect();
+    // Sorted along the closing axis once; the slabs below keep that order.
+    let mut column: Vec<&Local> = near
+        .iter()
+        .filter(|l| (l.u - u0).abs() < g.finger_width_m / 2.0 + cfg.clearance_m)
+        .collect();
+    column.sort_by(|p, q| p.v.total_cmp(&q.v));
+    if column.len() < 6 {
+        return;
+    }
+    let w_front = column.iter().map(|l| l.w).fold(f64::INFINITY, f64::min);
+    let w_back = column.iter().map(|l| l.w).fold(f64::NEG_INFINITY, f64::max);
+    let mut last_w0 = f64::NAN;
+    for depth in [0.045, 0.03, 0.015] {
+        let mut w0 = w_front + depth;
+        if frame.kind == ApproachKind::TopDown {
+            // Fingertip (w0 + tip) must stay above the table: world z of the tip =
+            // centroid.z - (w0 + tip_z).
+            let w_max = frame.centre_height - g.tip_z_m - cfg.tip_above_table_m;
+            if w0 > w_max {
+                w0 = w_max;
+            }
         }
-        let (umin, umax) = local
+        // On low objects the table clamps several depths to the same one.
+        if w0 < w_front - g.pad_half_length_m || (w0 - last_w0).abs() < 1e-4 {
+            continue;
+        }
+        last_w0 = w0;
+        // Points between the pads' reach: finger length from palm face to tip.
+        let slab: Vec<&Local> = column
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), l| {
-                (lo.min(l.u), hi.max(l.u))
-            });
-        // Positions along the finger-width axis: the middle, and towards the ends of long
-        // objects.
-        let span_u = umax - umin;
-        let mut u0s = vec![(umin + umax) / 2.0];
-        let mut more = vec![0.0];
-        if span_u > 0.06 {
-            more.extend([0.3, 0.7].map(|f| umin + span_u * f));
+            .copied()
+            .filter(|l| (l.u - u0).abs() < g.finger_width_m / 2.0)
+            .filter(|l| l.w > w0 + g.palm_z_m && l.w < w0 + g.tip_z_m)
+            .collect();
+        if slab.len() < 4 {
+            continue;
         }
-        // Positions closer than 5 mm to one already taken give the same grasps.
-        for u in more {
-            if u0s.iter().all(|t| (t - u).abs() > 0.005) {
-                u0s.push(u);
+        // Clusters along v separated by gaps a finger fits through.
+        let gap = g.finger_thickness_m + 2.0 * cfg.clearance_m + 0.004;
+        let mut clusters: Vec<(f64, f64)> = Vec::new();
+        for l in &slab {
+            match clusters.last_mut() {
+                Some(cl) if l.v - cl.1 < gap => cl.1 = l.v,
+                _ => clusters.push((l.v, l.v)),
             }
         }
-        // Table along the approach frame: world z = centroid.z - w * (a.z) ... for top-down
-        // w grows downwards; for side grasps the table limits TCP height.
-        let centre_height = centroid.z - table_top_z_m;
-        for u0 in u0s {
-            if kind == ApproachKind::Side {
-                // u is vertical (x = c × a points up or down); the TCP height is centroid.z +
-                // u0 * x.z.
-                let h = centre_height + u0 * x.z;
-                if h < cfg.side_min_height_m {
-                    continue;
+        for i in 0..clusters.len() {
+            for j in i..clusters.len() {
+                let (vmin, vmax) = (clusters[i].0, clusters[j].1);
+                let width = vmax - vmin;
+                if width > g.stroke_m - 2.0 * cfg.clearance_m {
+                    break;
                 }
-            }
-            // Every test of a candidate at u0 (finger and palm sweeps, contacts) looks only
-            // at points within the palm's or a finger's half width of u0: take those once.
-            let reach = g.palm_half_xy_m[0].max(g.finger_width_m / 2.0) + cfg.clearance_m;
-            let near: Vec<Local> = local
-                .iter()
-                .filter(|l| (l.u - u0).abs() < reach)
-                .copied()
-                .collect();
-            // Sorted along the closing axis once; the slabs below keep that order.
-            let mut column: Vec<&Local> = near
-                .iter()
-                .filter(|l| (l.u - u0).abs() < g.finger_width_m / 2.0 + cfg.clearance_m)
-                .collect();
-            column.sort_by(|p, q| p.v.total_cmp(&q.v));
-            if column.len() < 6 {
-                continue;
-            }
-            let w_front = column.iter().map(|l| l.w).fold(f64::INFINITY, f64::min);
-            let w_back = column.iter().map(|l| l.w).fold(f64::NEG_INFINITY, f64::max);
-            let mut last_w0 = f64::NAN;
-            for depth in [0.045, 0.03, 0.015] {
-                let mut w0 = w_front + depth;
-                if kind == ApproachKind::TopDown {
-                    // Fingertip (w0 + tip) must stay above the table: world z of the tip =
-                    // centroid.z - (w0 + tip_z).
-                    let w_max = centre_height - g.tip_z_m - cfg.tip_above_table_m;
-                    if w0 > w_max {
-                        w0 = w_max;
-                    }
-                }
-                // On low objects the table clamps several depths to the same one.
-                if w0 < w_front - g.pad_half_length_m || (w0 - last_w0).abs() < 1e-4 {
-                    continue;
-                }
-                last_w0 = w0;
-                // Points between the pads' reach: finger length from palm face to tip.
-                let slab: Vec<&Local> = column
-                    .iter()
-                    .copied()
-                    .filter(|l| (l.u - u0).abs() < g.finger_width_m / 2.0)
-                    .filter(|l| l.w > w0 + g.palm_z_m && l.w < w0 + g.tip_z_m)
-                    .collect();
-                if slab.len() < 4 {
-                    continue;
-                }
-                // Clusters along v separated by gaps a finger fits through.
-                let gap = g.finger_thickness_m + 2.0 * cfg.clearance_m + 0.004;
-                let mut clusters: Vec<(f64, f64)> = Vec::new();
-                for l in &slab {
-                    match clusters.last_mut() {
-                        Some(cl) if l.v - cl.1 < gap => cl.1 = l.v,
-                        _ => clusters.push((l.v, l.v)),
-                    }
-                }
-                for i in 0..clusters.len() {
-                    for j in i..clusters.len() {
-                        let (vmin, vmax) = (clusters[i].0, clusters[j].1);
-                        let width = vmax - vmin;
-                        if width > g.stroke_m - 2.0 * cfg.clearance_m {
-                            break;
-                        }
-                        let v0 = (vmin + vmax) / 2.0;
-                        if let Some(cand) = evaluate(
-                            &near, kind, a, c, x, centroid, u0, v0, w0, width, cfg, w_back,
-                        ) {
-                            out.push(cand);
-                        }
-                    }
+                let v0 = (vmin + vmax) / 2.0;
+                let (kind, a, c, x) = (frame.kind, frame.a, frame.c, frame.x);
+                if let Some(cand) = evaluate(
+                    &near,
+                    kind,
+                    a,
+                    c,
+                    x,
+                    frame.centroid,
+                    u0,
+                    v0,
+                    w0,
+                    width,
+                    cfg,
+                    w_back,
+                ) {
+                    out.push(cand);
                 }
             }
         }
     }
-    out.sort_by(|p, q| q.score.total_cmp(&p.score));
-    // Drop near-duplicates (same kind, TCP within 1 cm and closing within 10 degrees).
+}
+
+/// The best `max` of `sorted` (best first) without near-duplicates: same kind, TCP within
+/// 1 cm and closing within 10 degrees of one kept.
+fn without_near_duplicates(sorted: Vec<GraspCandidate>, max: usize) -> Vec<GraspCandidate> {
     let mut kept: Vec<GraspCandidate> = Vec::new();
-    for cand in out {
+    for cand in sorted {
         let dup = kept.iter().any(|k| {
             k.kind == cand.kind
                 && (k.world_from_tcp.translation.vector - cand.world_from_tcp.translation.vector)
@@ -416,7 +489,7 @@ pub fn synthesize(
         if !dup {
             kept.push(cand);
         }
-        if kept.len() >= cfg.max_candidates {
+        if kept.len() >= max {
             break;
         }
     }

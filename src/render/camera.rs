@@ -6,22 +6,10 @@ use nalgebra::{
 
 use super::error::RenderError;
 
-/// Pinhole intrinsics in pixels (OpenCV: pixel centres at integer coordinates).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Intrinsics {
-    /// Focal length along x in pixels.
-    pub fx_px: f64,
-    /// Focal length along y in pixels.
-    pub fy_px: f64,
-    /// Principal point x in pixels.
-    pub cx_px: f64,
-    /// Principal point y in pixels.
-    pub cy_px: f64,
-    /// Image width in pixels.
-    pub width_px: u32,
-    /// Image height in pixels.
-    pub height_px: u32,
-}
+/// Pinhole intrinsics in pixels, in OpenCV's pixel-centre convention (pixel (i, j)'s centre
+/// at (i, j)): the scene's one intrinsics type, [`crate::scene::Intrinsics`], with the
+/// renderer's methods.
+pub use crate::scene::Intrinsics;
 
 impl Intrinsics {
     /// Square pixels from a vertical field of view, principal point at the image centre

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
 
-use super::camera::{Camera, Intrinsics};
+use super::camera::Camera;
 use super::error::RenderError;
 use super::primitives::{box_mesh, capsule_mesh, cylinder_mesh, sphere_mesh};
 use super::renderer::Renderer;
@@ -33,20 +33,11 @@ const LEG_SIDE_M: f64 = 0.05;
 const LEG_INSET_M: f64 = 0.04;
 
 /// The renderer's camera for a scene camera. Both use the OpenCV frame (x right, y down,
-/// z forward; `world_from_camera` maps camera to world); the scene's pixel coordinates put
-/// pixel centres at `i + 0.5`, the renderer's at `i`, so the principal point moves by half
-/// a pixel.
+/// z forward; `world_from_camera` maps camera to world) and the same [`crate::scene::Intrinsics`] (pixel
+/// centres at integer coordinates; [`scene::Camera::intrinsics`] converts the scene file's).
 pub fn camera_from_scene(camera: &scene::Camera) -> Camera {
-    let k = camera.intrinsics();
     Camera {
-        intrinsics: Intrinsics {
-            fx_px: k.fx_px,
-            fy_px: k.fy_px,
-            cx_px: k.cx_px - 0.5,
-            cy_px: k.cy_px - 0.5,
-            width_px: k.width_px,
-            height_px: k.height_px,
-        },
+        intrinsics: camera.intrinsics(),
         world_from_camera: camera.world_from_camera(),
     }
 }

@@ -211,9 +211,14 @@ pub enum Projection {
     },
 }
 
-/// Pinhole intrinsics in pixels. Pixel coordinates are continuous: the image's top-left
-/// corner is (0, 0), pixel (i, j) covers [i, i+1) x [j, j+1), so the centre of a W x H image
-/// is (W/2, H/2).
+/// Pinhole camera intrinsics in pixels, the one type for them (scene cameras, the renderer's
+/// [`crate::render::Camera`], `camera.json`), in OpenCV's pixel-centre convention: **pixel
+/// (i, j)'s centre is at (i, j)**, so it covers [i - 0.5, i + 0.5) and the image's top-left
+/// corner is (-0.5, -0.5); the centre of a W x H image is ((W - 1)/2, (H - 1)/2).
+///
+/// Scene files give `cx_px`/`cy_px` with the top-left corner at (0, 0) instead (pixel (i, j)
+/// covers [i, i + 1), its centre at (i + 0.5, j + 0.5)); [`Camera::intrinsics`] moves them by
+/// half a pixel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Intrinsics {
     /// Focal length along x (px).
@@ -272,10 +277,26 @@ impl Camera {
         std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
     }
 
-    /// Pinhole intrinsics (from the fov when given that way).
+    /// Pinhole intrinsics (from the fov when given that way) in [`Intrinsics`]' pixel-centre
+    /// convention: the scene file's principal point less half a pixel.
     pub fn intrinsics(&self) -> Intrinsics {
+        let (fx_px, fy_px, cx_px, cy_px) = self.file_intrinsics();
+        Intrinsics {
+            fx_px,
+            fy_px,
+            cx_px: cx_px - 0.5,
+            cy_px: cy_px - 0.5,
+            width_px: self.width_px,
+            height_px: self.height_px,
+        }
+    }
+
+    /// `(fx, fy, cx, cy)` in pixels in the scene file's convention (the image's top-left
+    /// corner at (0, 0), pixel centres at `i + 0.5`; the fov's principal point at
+    /// `(W/2, H/2)`).
+    fn file_intrinsics(&self) -> (f64, f64, f64, f64) {
         let (w, h) = (f64::from(self.width_px), f64::from(self.height_px));
-        let (fx_px, fy_px, cx_px, cy_px) = match self.projection {
+        match self.projection {
             Projection::FovY { fov_y_deg } => {
                 let f = (h / 2.0) / (fov_y_deg.to_radians() / 2.0).tan();
                 (f, f, w / 2.0, h / 2.0)
@@ -286,14 +307,6 @@ impl Camera {
                 cx_px,
                 cy_px,
             } => (fx_px, fy_px, cx_px, cy_px),
-        };
-        Intrinsics {
-            fx_px,
-            fy_px,
-            cx_px,
-            cy_px,
-            width_px: self.width_px,
-            height_px: self.height_px,
         }
     }
 
@@ -306,8 +319,8 @@ impl Camera {
         if !(p.z >= self.near_m && p.z <= self.far_m) {
             return None;
         }
-        let k = self.intrinsics();
-        Some([k.fx_px * p.x / p.z + k.cx_px, k.fy_px * p.y / p.z + k.cy_px])
+        let (fx_px, fy_px, cx_px, cy_px) = self.file_intrinsics();
+        Some([fx_px * p.x / p.z + cx_px, fy_px * p.y / p.z + cy_px])
     }
 
     /// Whether a world point projects inside the image (between near and far).
