@@ -59,11 +59,9 @@ pub enum YcbError {
         message: String,
     },
     /// A mesh file of the object failed to load.
-    #[error("YCB object {id} in {}: {source}", dir.display())]
+    #[error("YCB object {}: {source}", dir.display())]
     Mesh {
-        /// The object id.
-        id: String,
-        /// The object's folder.
+        /// The object's folder (its name is the object's id).
         dir: PathBuf,
         /// The mesh error (names the file and line).
         source: MeshError,
@@ -176,7 +174,6 @@ fn urdf_mass_kg(path: &Path) -> Result<Option<f64>, YcbError> {
 /// Loads an object's visual meshes (with textures) and its convex collision pieces.
 pub fn load_ycb(entry: &ScanEntry) -> Result<ScanObject, YcbError> {
     let mesh_err = |source| YcbError::Mesh {
-        id: entry.id.clone(),
         dir: entry.dir.clone(),
         source,
     };
