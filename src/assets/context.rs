@@ -7,21 +7,18 @@ use super::objects::{ObjectError, ObjectLibrary};
 
 use super::kinematics::Chain;
 use super::package::PackagePath;
+use super::profile::RobotProfile;
 use super::urdf::{JointKind, RobotModel, UrdfError};
 
-/// Tool-centre-point link of the bundled gripper.
-pub const TCP_LINK: &str = "gripper_tcp";
-/// Flange link of the bundled iiwa.
-pub const FLANGE_LINK: &str = "iiwa_flange";
-
-/// The arm chain of `model`: root → `gripper_tcp` when the robot has that link, else root →
-/// `iiwa_flange`, else root → the end of the longest run of non-mimic movable joints.
-pub fn arm_chain(model: &RobotModel) -> Result<Chain, UrdfError> {
+/// The arm chain of `model`: root → the profile's TCP link when the robot has that link,
+/// else root → its flange link (an arm without its gripper), else root → the end of the
+/// longest run of non-mimic movable joints.
+pub fn arm_chain(model: &RobotModel, profile: &RobotProfile) -> Result<Chain, UrdfError> {
     let root = model
         .root_link()
         .map(|l| l.name.clone())
         .unwrap_or_default();
-    for tip in [TCP_LINK, FLANGE_LINK] {
+    for tip in [&profile.tcp_link, &profile.flange_link] {
         if model.link(tip).is_some() {
             return Chain::new(model, &root, tip);
         }
@@ -60,9 +57,14 @@ pub fn arm_chain(model: &RobotModel) -> Result<Chain, UrdfError> {
     Chain::new(model, &root, &tip)
 }
 
-/// Fills the robot part of a [`SceneContext`]: the arm's joint limits in chain order.
-pub fn add_robot_to_context(ctx: &mut SceneContext, model: &RobotModel) -> Result<(), UrdfError> {
-    let chain = arm_chain(model)?;
+/// Fills the robot part of a [`SceneContext`]: the arm's joint limits in chain order (the
+/// arm as `profile` names it).
+pub fn add_robot_to_context(
+    ctx: &mut SceneContext,
+    model: &RobotModel,
+    profile: &RobotProfile,
+) -> Result<(), UrdfError> {
+    let chain = arm_chain(model, profile)?;
     let limits = chain.limits();
     ctx.arm_joint_limits_rad = Some(
         chain

@@ -1,4 +1,4 @@
-//! Asset loading: URDF robots, meshes (OBJ/MTL/STL), YCB folders and procedural object classes.
+//! Asset loading: URDF robots and their profiles (`NAME.profile.toml`), meshes (OBJ/MTL/STL), YCB folders and procedural object classes.
 
 mod context;
 mod kinematics;
@@ -7,14 +7,12 @@ mod mesh_file;
 mod obj;
 mod objects;
 mod package;
+mod profile;
 mod stl;
 mod urdf;
 mod ycb;
 
-pub use context::{
-    FLANGE_LINK, TCP_LINK, add_library_to_context, add_robot_to_context, arm_chain,
-    scene_package_path,
-};
+pub use context::{add_library_to_context, add_robot_to_context, arm_chain, scene_package_path};
 pub use kinematics::{Chain, JointAxis};
 pub use mesh::{Material, Mesh, Texture};
 pub use mesh_file::{MeshError, SUPPORTED_MESH_EXTENSIONS, load_mesh_file};
@@ -26,6 +24,7 @@ pub use objects::{
     compound_mass_properties,
 };
 pub use package::{PACKAGE_PATH_ENV, PackagePath};
+pub use profile::{GripperGeometry, ProfileError, RobotProfile, load_profile, profile_path};
 pub use stl::load_stl;
 pub use urdf::{
     Geometry, Inertial, Joint, JointKind, JointLimit, Link, Mimic, RobotModel, Shape, UrdfError,

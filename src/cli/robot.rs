@@ -46,7 +46,14 @@ pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome,
             CliError::user(e)
         }
     })?;
-    let chain = assets::arm_chain(&model).map_err(CliError::user)?;
+    // The profile beside the URDF names the flange and TCP; a URDF without one (an arm
+    // alone, another robot being inspected) is shown with the bundled robot's link names.
+    let profile = match assets::load_profile(&urdf) {
+        Ok(p) => p,
+        Err(assets::ProfileError::Missing { .. }) => assets::RobotProfile::default(),
+        Err(e) => return Err(CliError::user(e)),
+    };
+    let chain = assets::arm_chain(&model, &profile).map_err(CliError::user)?;
     let q = home.unwrap_or_else(|| vec![0.0; chain.dof()]);
     if q.len() != chain.dof() {
         return Err(CliError::user(anyhow::anyhow!(
@@ -101,7 +108,11 @@ pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome,
         })
         .collect();
     let mut frames = serde_json::Map::new();
-    for name in [assets::FLANGE_LINK, assets::TCP_LINK, chain.tip_link()] {
+    for name in [
+        profile.flange_link.as_str(),
+        profile.tcp_link.as_str(),
+        chain.tip_link(),
+    ] {
         if let Some(p) = poses.get(name) {
             frames.insert(name.to_string(), pose_json(p));
         }
@@ -144,7 +155,7 @@ pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome,
                 .unwrap_or_default()
         ));
     }
-    for name in [assets::FLANGE_LINK, assets::TCP_LINK] {
+    for name in [profile.flange_link.as_str(), profile.tcp_link.as_str()] {
         if let Some(p) = poses.get(name) {
             let t = p.translation.vector;
             let (r, pi, y) = p.rotation.euler_angles();

@@ -39,6 +39,7 @@ enum Kind {
     ObjectClass,
     ClassSplit,
     Robot,
+    RobotProfile,
     Mesh,
 }
 
@@ -47,6 +48,7 @@ fn kind_of(path: &Path) -> Option<Kind> {
     match ext.as_str() {
         "urdf" => Some(Kind::Robot),
         "obj" | "stl" => Some(Kind::Mesh),
+        "toml" if path.to_string_lossy().ends_with(".profile.toml") => Some(Kind::RobotProfile),
         "toml" => {
             let parent = path.parent().and_then(|p| p.file_name());
             let in_objects = parent.is_some_and(|n| n == "objects");
@@ -116,6 +118,46 @@ fn urdf_row(e: &assets::UrdfError, fallback: &Path) -> Row {
     }
 }
 
+fn profile_row(e: &assets::ProfileError) -> Row {
+    let (file, line, column) = e.location();
+    let field = match e {
+        assets::ProfileError::Invalid { field, .. } => field.clone(),
+        _ => String::new(),
+    };
+    Row {
+        file: file.display().to_string(),
+        line,
+        column,
+        field,
+        message: e.to_string(),
+    }
+}
+
+/// The profile of the robot at `urdf`, checked against its URDF `model`.
+fn checked_profile(
+    urdf: &Path,
+    model: &assets::RobotModel,
+) -> Result<assets::RobotProfile, assets::ProfileError> {
+    let profile = assets::load_profile(urdf)?;
+    profile.check_against(model, &assets::profile_path(urdf))?;
+    Ok(profile)
+}
+
+/// A robot profile file (`NAME.profile.toml`), against the URDF beside it.
+fn check_profile_file(path: &Path, rows: &mut Vec<Row>) {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let stem = name.unwrap_or_default().replace(".profile.toml", "");
+    let urdf = path.with_file_name(format!("{stem}.urdf"));
+    match assets::load_robot(&urdf, &PackagePath::from_env()) {
+        Ok(model) => {
+            if let Err(e) = checked_profile(&urdf, &model) {
+                rows.push(profile_row(&e));
+            }
+        }
+        Err(e) => rows.push(urdf_row(&e, &urdf)),
+    }
+}
+
 fn issue_row(i: &assets::FileIssue) -> Row {
     Row {
         file: i.file.display().to_string(),
@@ -160,11 +202,14 @@ fn check_scene_file(path: &Path, base_ctx: &SceneContext, rows: &mut Vec<Row>) {
     };
     let mut ctx = base_ctx.clone();
     match assets::load_robot(&scene.robot_urdf, &assets::scene_package_path(&scene)) {
-        Ok(model) => {
-            if let Err(e) = assets::add_robot_to_context(&mut ctx, &model) {
-                rows.push(urdf_row(&e, &scene.robot_urdf));
+        Ok(model) => match checked_profile(&scene.robot_urdf, &model) {
+            Ok(profile) => {
+                if let Err(e) = assets::add_robot_to_context(&mut ctx, &model, &profile) {
+                    rows.push(urdf_row(&e, &scene.robot_urdf));
+                }
             }
-        }
+            Err(e) => rows.push(profile_row(&e)),
+        },
         Err(e) => rows.push(urdf_row(&e, &scene.robot_urdf)),
     }
     rows.extend(scene::check_scene(&scene, &ctx).into_iter().map(Row::from));
@@ -210,7 +255,7 @@ pub fn run(paths: &[PathBuf]) -> Result<Outcome, CliError> {
     if paths.is_empty() {
         return Err(CliError::user(anyhow::anyhow!(
             "validate: expected one or more scene (.toml), object class (objects/*.toml), \
-             robot (.urdf) or mesh (.obj, .stl) files or folders"
+             robot (.urdf), robot profile (.profile.toml) or mesh (.obj, .stl) files or folders"
         )));
     }
     let files = expand(paths)?;
@@ -231,6 +276,7 @@ pub fn run(paths: &[PathBuf]) -> Result<Outcome, CliError> {
                 }
             }
             Some(Kind::ClassSplit) => check_split_file(file, &mut rows),
+            Some(Kind::RobotProfile) => check_profile_file(file, &mut rows),
             Some(Kind::Robot) => {
                 if let Err(e) = assets::load_robot(file, &PackagePath::from_env()) {
                     rows.push(urdf_row(&e, file));

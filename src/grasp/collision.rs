@@ -153,7 +153,7 @@ impl CollisionModel {
         let joints = chain.all_joint_names();
         let flange_index = names
             .iter()
-            .position(|n| n == crate::assets::FLANGE_LINK)
+            .position(|n| n == arm.flange_link())
             .unwrap_or(names.len().saturating_sub(1));
         let mut depth_of = Vec::new();
         let mut d = 0;

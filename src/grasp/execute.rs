@@ -324,7 +324,9 @@ impl<'a> From<&'a PlacedObject> for GraspTarget<'a> {
 
 /// Executes one scripted grasp of `target` in `world`, with the robot `model` standing at
 /// `world_from_base`. Planning uses a collision model of the table and every object at its
-/// current pose. `seed` drives surface sampling, IK restarts and the planner.
+/// current pose. `seed` drives surface sampling, IK restarts and the planner. The arm's TCP
+/// and flange links and the gripper's geometry are the world's robot profile's
+/// ([`World::robot_profile`]; it replaces `cfg.synthesis.gripper`).
 pub fn grasp_object(
     world: &mut World,
     model: &RobotModel,
@@ -398,7 +400,7 @@ pub fn grasp_object(
     let others: Vec<usize> = (0..world.num_objects())
         .filter(|&i| i != target && !off_table(world, i))
         .collect();
-    let arm = Arm::new(model, world_from_base)?;
+    let arm = Arm::with_profile(model, world.robot_profile(), world_from_base)?;
     let vel: Vec<f64> = arm
         .velocity_limits_rad_s()
         .iter()
@@ -636,8 +638,9 @@ fn plan_grasp(
     seed: u64,
     out: &mut GraspOutcome,
 ) -> Result<Option<Plan>, GraspError> {
-    let arm = Arm::new(model, world_from_base)?;
-    let stroke = cfg.synthesis.gripper.stroke_m;
+    let profile = world.robot_profile();
+    let arm = Arm::with_profile(model, profile, world_from_base)?;
+    let stroke = profile.gripper.stroke_m;
     let mut cm = CollisionModel::new(model, &arm, stroke, cfg.transit_margin_m)?;
     let t = world.table();
     cm.add_table(t.center_xy_m, t.size_xy_m, t.top_height_m, t.thickness_m);
@@ -664,7 +667,11 @@ fn plan_grasp(
         _ => sample_surface(object.visual, &pose, cfg.surface_points, seed),
     };
     let base = world_from_base.translation.vector;
-    let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &cfg.synthesis);
+    let synthesis = SynthesisConfig {
+        gripper: profile.gripper.clone(),
+        ..cfg.synthesis.clone()
+    };
+    let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &synthesis);
     out.candidates = cands.len();
     if cands.is_empty() {
         out.failure = Some(FailureReason::NoGraspCandidate);

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Matrix6, Point3, SMatrix, Vector3, Vector6};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::assets::{Chain, RobotModel, TCP_LINK, arm_chain};
+use crate::assets::{Chain, RobotModel, RobotProfile, arm_chain};
 
 use super::error::GraspError;
 
@@ -20,6 +20,10 @@ pub const IK_ROTATION_TOL_RAD: f64 = std::f64::consts::PI / 180.0;
 #[derive(Clone, Debug)]
 pub struct Arm {
     chain: Chain,
+    /// The profile's TCP link.
+    tcp_link: String,
+    /// The profile's flange link.
+    flange_link: String,
     limits: Vec<(f64, f64)>,
     velocity_limits_rad_s: Vec<f64>,
     world_from_base: Isometry3<f64>,
@@ -69,10 +73,22 @@ pub enum IkFailure {
 }
 
 impl Arm {
-    /// The arm of `model` (root to `gripper_tcp`, or to the flange without a gripper) with
-    /// its base at `world_from_base`.
+    /// The arm of `model` as the bundled robot's profile names it ([`RobotProfile::default`]:
+    /// root to `gripper_tcp`, or to `iiwa_flange` without a gripper), with its base at
+    /// `world_from_base`; for robots built without files. [`Arm::with_profile`] names the
+    /// links from a robot's profile.
     pub fn new(model: &RobotModel, world_from_base: Isometry3<f64>) -> Result<Arm, GraspError> {
-        let chain = arm_chain(model)?;
+        Self::with_profile(model, &RobotProfile::default(), world_from_base)
+    }
+
+    /// The arm of `model` (root to the profile's TCP link, or to its flange link without a
+    /// gripper) with its base at `world_from_base`.
+    pub fn with_profile(
+        model: &RobotModel,
+        profile: &RobotProfile,
+        world_from_base: Isometry3<f64>,
+    ) -> Result<Arm, GraspError> {
+        let chain = arm_chain(model, profile)?;
         if chain.dof() < 6 {
             return Err(GraspError::Robot {
                 robot: model.name.clone(),
@@ -117,6 +133,8 @@ impl Arm {
         let shoulder_m = Point3::from(pts[0]);
         Ok(Arm {
             chain,
+            tcp_link: profile.tcp_link.clone(),
+            flange_link: profile.flange_link.clone(),
             limits,
             velocity_limits_rad_s,
             world_from_base,
@@ -152,7 +170,12 @@ impl Arm {
 
     /// Whether the tip is the gripper's TCP (else the flange or last link).
     pub fn tip_is_tcp(&self) -> bool {
-        self.chain.tip_link() == TCP_LINK
+        self.chain.tip_link() == self.tcp_link
+    }
+
+    /// The flange link: links from it on are the gripper's.
+    pub fn flange_link(&self) -> &str {
+        &self.flange_link
     }
 
     /// World pose of the tip (TCP) at `q`.

@@ -26,41 +26,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+/// The gripper's geometry, as a robot profile gives it (`[gripper]`).
+pub use crate::assets::GripperGeometry;
 use crate::assets::Mesh;
-
-/// Geometry of a parallel gripper in its TCP frame (z along the approach, y along the finger
-/// motion), as the bundled 2F-85-like gripper.
-#[derive(Clone, Debug, PartialEq)]
-pub struct GripperGeometry {
-    /// Largest opening between the pads (m).
-    pub stroke_m: f64,
-    /// Finger width along TCP x (m).
-    pub finger_width_m: f64,
-    /// Finger thickness along TCP y (m).
-    pub finger_thickness_m: f64,
-    /// Fingertip position along TCP z (m; positive = beyond the TCP).
-    pub tip_z_m: f64,
-    /// Pad extent along TCP z (m), centred on the TCP.
-    pub pad_half_length_m: f64,
-    /// Palm face position along TCP z (negative: behind the TCP).
-    pub palm_z_m: f64,
-    /// Palm half sizes along TCP x and y (m).
-    pub palm_half_xy_m: [f64; 2],
-}
-
-impl Default for GripperGeometry {
-    fn default() -> Self {
-        Self {
-            stroke_m: 0.085,
-            finger_width_m: 0.022,
-            finger_thickness_m: 0.012,
-            tip_z_m: 0.02,
-            pad_half_length_m: 0.02,
-            palm_z_m: -0.03,
-            palm_half_xy_m: [0.03, 0.045],
-        }
-    }
-}
 
 /// A surface sample of an object in the world frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -190,7 +158,8 @@ struct Local {
 /// Settings of [`synthesize`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct SynthesisConfig {
-    /// The gripper.
+    /// The gripper (default: the bundled 2F-85-like gripper's; [`super::grasp_object`]
+    /// plans with the world's robot profile's, [`crate::sim::World::robot_profile`]).
     pub gripper: GripperGeometry,
     /// Clearance kept between open fingers / palm and the object while approaching (m).
     pub clearance_m: f64,

@@ -78,9 +78,9 @@ pub struct WorldConfig {
     pub max_linear_speed_m_s: f64,
     /// Angular speed above which a body counts as running away (rad/s) (default: 200).
     pub max_angular_speed_rad_s: f64,
-    /// Name of the link whose pose [`crate::sim::World::flange_pose`] returns
-    /// (default: "iiwa_flange", the bundled iiwa's flange; the bundled gripper's TCP
-    /// `gripper_tcp` is 0.110 m beyond it along flange z).
+    /// Name of the link whose pose [`crate::sim::World::flange_pose`] returns;
+    /// [`crate::sim::World::from_scene`] replaces it with the robot profile's `flange_link`
+    /// (default: "iiwa_flange", the bundled robot profile's).
     pub flange_link: String,
     /// Overlap beyond which a spawned or settled object counts as interpenetrating (m)
     /// (default: 0.002).
@@ -134,7 +134,7 @@ impl Default for WorldConfig {
             contact_recycling: false,
             max_linear_speed_m_s: 20.0,
             max_angular_speed_rad_s: 200.0,
-            flange_link: crate::assets::FLANGE_LINK.to_string(),
+            flange_link: crate::assets::RobotProfile::default().flange_link,
             penetration_tolerance_m: 0.002,
             drop_height_m: 0.0,
             rest_linear_speed_m_s: 0.005,

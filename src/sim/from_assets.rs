@@ -19,9 +19,6 @@ use super::spec::{
 /// Position limit used for continuous (unlimited) joints (rad).
 const CONTINUOUS_LIMIT_RAD: f64 = 1.0e4;
 
-/// Name of the collision elements that are finger pads (see `robots/README.md`).
-const PAD_NAME: &str = "pad";
-
 fn unsupported(model: &RobotModel, field: String, value: String, expected: &str) -> SimError {
     SimError::UnsupportedRobot {
         robot: model.name.clone(),
@@ -106,13 +103,24 @@ impl ArticulationSpec {
     /// boxes, cylinders (along z), spheres and capsules map directly, a collision mesh is
     /// loaded ([`assets::load_mesh_file`]) and each closed shell of it becomes one convex
     /// hull ([`crate::assets::Mesh::split_closed_shells`]: one piece for a closed mesh, one
-    /// per hull for a V-HACD file). Collision elements named `pad` are finger pads.
+    /// per hull for a V-HACD file). Collision elements named `pad` (the bundled robot's
+    /// profile, [`assets::RobotProfile::default`]) are finger pads; see
+    /// [`ArticulationSpec::from_robot_with_pads`].
+    pub fn from_robot(model: &RobotModel) -> Result<ArticulationSpec, SimError> {
+        Self::from_robot_with_pads(model, &assets::RobotProfile::default().pad_collision)
+    }
+
+    /// [`ArticulationSpec::from_robot`] with the collision elements named `pad_collision`
+    /// (a robot profile's) as the finger pads.
     /// Continuous joints become revolute joints limited to ±1e4 rad.
     ///
     /// Errors: a movable joint without `<limit>`, or a mimic joint that is not one of the two
     /// gripper fingers following the other with multiplier 1 and offset 0 (the world drives
     /// the two pad fingers together itself), or a collision mesh that cannot be loaded.
-    pub fn from_robot(model: &RobotModel) -> Result<ArticulationSpec, SimError> {
+    pub fn from_robot_with_pads(
+        model: &RobotModel,
+        pad_collision: &str,
+    ) -> Result<ArticulationSpec, SimError> {
         let root = model.root_link().ok_or_else(|| {
             unsupported(
                 model,
@@ -150,7 +158,7 @@ impl ArticulationSpec {
             };
             let mut colliders = Vec::new();
             for (c, col) in link.collisions.iter().enumerate() {
-                let is_pad = col.name.as_deref() == Some(PAD_NAME);
+                let is_pad = col.name.as_deref() == Some(pad_collision);
                 for shape in collider_shapes(model, name, c, &col.geometry)? {
                     colliders.push(ColliderSpec {
                         link_from_shape: col.link_from_shape,
@@ -171,7 +179,7 @@ impl ArticulationSpec {
             model.link(link).is_some_and(|l| {
                 l.collisions
                     .iter()
-                    .any(|c| c.name.as_deref() == Some(PAD_NAME))
+                    .any(|c| c.name.as_deref() == Some(pad_collision))
             })
         };
 

@@ -163,7 +163,14 @@ impl World {
         config.substeps = scene.sim.substeps as usize;
         let model = assets::load_robot(&scene.robot_urdf, &assets::scene_package_path(scene))
             .map_err(|e| asset_err(scene.robot_urdf.display(), e))?;
-        let spec = ArticulationSpec::from_robot(&model)?;
+        let profile = assets::load_profile(&scene.robot_urdf)
+            .and_then(|p| {
+                p.check_against(&model, &assets::profile_path(&scene.robot_urdf))?;
+                Ok(p)
+            })
+            .map_err(|e| asset_err(scene.robot_urdf.display(), e))?;
+        config.flange_link = profile.flange_link.clone();
+        let spec = ArticulationSpec::from_robot_with_pads(&model, &profile.pad_collision)?;
         let mut world = World::new(
             config,
             &TableSpec::from_scene(&scene.table),
@@ -171,6 +178,7 @@ impl World {
             scene.robot.world_from_base(),
             &scene.robot.home_joints_rad,
         )?;
+        world.profile = profile;
 
         let ctx = context(scene, lib)?;
         let layout_seed = derive_seed(

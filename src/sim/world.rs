@@ -9,6 +9,8 @@ use rapier3d::math::Vector;
 use rapier3d::parry::mass_properties::MassProperties;
 use rapier3d::pipeline::PhysicsWorld;
 
+use crate::assets::RobotProfile;
+
 use super::config::{FrictionCombine, WorldConfig};
 use super::convert::{to_iso, to_mat, to_na, to_pose, to_vec};
 use super::error::SimError;
@@ -73,6 +75,8 @@ pub struct World {
     pub(super) pw: PhysicsWorld,
     pub(super) table: TableSpec,
     pub(super) robot: Robot,
+    /// The robot's profile ([`World::robot_profile`]).
+    pub(super) profile: RobotProfile,
     pub(super) objects: Vec<ObjectEntry>,
     body_refs: HashMap<RigidBodyHandle, BodyRef>,
     cmd_q: Vec<f64>,
@@ -315,6 +319,7 @@ impl World {
             pw,
             table: table.clone(),
             robot: built,
+            profile: RobotProfile::default(),
             objects: Vec::new(),
             body_refs,
             steps: 0,
@@ -326,6 +331,13 @@ impl World {
     /// The settings.
     pub fn config(&self) -> &WorldConfig {
         &self.config
+    }
+
+    /// The robot's profile: its flange and TCP links, pads and gripper geometry. That of the
+    /// scene's robot for [`World::from_scene`] (`NAME.profile.toml` beside its URDF); the
+    /// bundled robot's ([`RobotProfile::default`]) for a world built with [`World::new`].
+    pub fn robot_profile(&self) -> &RobotProfile {
+        &self.profile
     }
 
     /// The table.
