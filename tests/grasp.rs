@@ -244,16 +244,26 @@ fn trajectory_respects_limits_and_ends() {
     let _ = Path::new("");
 }
 
-/// The gripper geometry grasp synthesis assumes is the bundled URDF's: pads flush with the
-/// fingertips (so thin objects on the table are pinched by the pads), stroke, finger sizes and
-/// the palm face, all in the TCP frame with the fingers closed.
+/// The gripper geometry grasp synthesis plans with (the robot profile's) is its URDF's: pads
+/// flush with the fingertips (so thin objects on the table are pinched by the pads), stroke,
+/// finger sizes and the palm face, all in the TCP frame with the fingers closed; for both
+/// bundled robots, and the bundled one's is the defaults.
 #[test]
 fn synthesis_gripper_matches_the_urdf() {
-    use handme::assets::Geometry;
     use handme::grasp::GripperGeometry;
+    for name in ["iiwa14_gripper", "iiwa14_gripper140"] {
+        let urdf = root().join(format!("robots/{name}.urdf"));
+        let model = load_robot(&urdf, &PackagePath::new()).unwrap_or_else(|e| panic!("{e}"));
+        let profile = handme::assets::load_profile(&urdf).unwrap_or_else(|e| panic!("{e}"));
+        gripper_matches(&model, &profile.gripper);
+    }
+    let bundled = handme::assets::load_profile(&root().join("robots/iiwa14_gripper.urdf"));
+    assert_eq!(bundled.unwrap().gripper, GripperGeometry::default());
+}
+
+fn gripper_matches(model: &RobotModel, g: &handme::grasp::GripperGeometry) {
+    use handme::assets::Geometry;
     use std::collections::BTreeMap;
-    let model = robot();
-    let g = GripperGeometry::default();
     let poses = model
         .link_poses(&BTreeMap::new())
         .unwrap_or_else(|e| panic!("{e}"));
@@ -305,6 +315,12 @@ fn synthesis_gripper_matches_the_urdf() {
         (palm_face - g.palm_z_m).abs() < tol,
         "palm face {palm_face}"
     );
+    let palm_body = boxes("gripper_base").iter().map(|(_, size, _)| *size).fold(
+        nalgebra::Vector3::zeros(),
+        |a, b| if b.y > a.y { b } else { a },
+    );
+    assert!((palm_body.x / 2.0 - g.palm_half_xy_m[0]).abs() < tol);
+    assert!((palm_body.y / 2.0 - g.palm_half_xy_m[1]).abs() < tol);
     let upper = model
         .joint("gripper_finger_left_joint")
         .and_then(|j| j.limit)

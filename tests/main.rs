@@ -14,6 +14,7 @@ mod objects;
 mod render;
 mod render_scene;
 mod robot;
+mod robot_profile;
 mod scene;
 mod shape_family;
 mod sim;

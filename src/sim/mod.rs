@@ -14,8 +14,9 @@
 //!   ([`ObjectSpec::from_ycb`]).
 //!
 //! Conventions: z up, SI units, poses `world_from_x`; the flange is
-//! [`WorldConfig::flange_link`] (`iiwa_flange`; the bundled gripper's TCP is 0.110 m beyond
-//! it along flange z); the gripper's width is the sum of the two finger joint positions (0 =
+//! [`WorldConfig::flange_link`], which [`World::from_scene`] takes from the robot profile
+//! beside the URDF ([`World::robot_profile`]; the bundled `iiwa_flange`, its TCP 0.110 m
+//! beyond along flange z); the gripper's width is the sum of the two finger joint positions (0 =
 //! pads touching). Grasps hold by friction only: nothing is ever welded or carried
 //! kinematically. Stepping is deterministic: the same inputs give bitwise-identical states.
 //! [`perf::physics_steps_per_s`] times the reference scene.
@@ -29,6 +30,7 @@ mod placement;
 mod robot;
 mod scene_world;
 mod spec;
+mod validate;
 mod world;
 
 /// Seed mixing lives in [`crate::seed`]; re-exported here for the stages that seed through

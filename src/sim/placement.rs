@@ -57,7 +57,7 @@ impl World {
             return Err(bad("max_tries", "0".into(), ">= 1"));
         }
         for s in specs {
-            super::world::validate_object(s)?;
+            super::validate::validate_object(s)?;
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let first = self.objects.len();

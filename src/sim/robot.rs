@@ -15,7 +15,7 @@ use rapier3d::pipeline::PhysicsWorld;
 use super::config::WorldConfig;
 use super::convert::{to_mat, to_pose, to_vec, x_to_axis};
 use super::error::SimError;
-use super::spec::{ArticulationSpec, JointKind, ShapeSpec};
+use super::spec::{ArticulationSpec, JointKind, ShapeSpec, bad, finite_iso};
 
 /// One driven joint.
 #[derive(Clone, Debug)]
@@ -62,20 +62,6 @@ pub(crate) struct Robot {
     /// The two finger joints, in spec order (empty when there is no gripper).
     pub fingers: Vec<Drive>,
     pub flange_link: usize,
-}
-
-fn bad(spec: &ArticulationSpec, field: String, value: String, expected: &str) -> SimError {
-    SimError::InvalidArticulation {
-        articulation: spec.name.clone(),
-        field,
-        value,
-        expected: expected.to_string(),
-    }
-}
-
-fn finite_iso(iso: &Isometry3<f64>) -> bool {
-    iso.translation.vector.iter().all(|v| v.is_finite())
-        && iso.rotation.coords.iter().all(|v| v.is_finite())
 }
 
 /// Rigid-body mass data accumulated in f64.
@@ -172,6 +158,14 @@ pub(crate) fn shared_shape(shape: &ShapeSpec) -> Option<(SharedShape, Isometry3<
     })
 }
 
+/// One rigid body of the robot: links joined by fixed joints are merged into one.
+struct BodyPlan {
+    name: String,
+    /// (parent body, body_from_joint in the parent body, joint index)
+    joint: Option<(usize, Isometry3<f64>, usize)>,
+    mass: MassAcc,
+}
+
 /// Builds the robot into `pw`; the base (link 0) is fixed at `world_from_base`.
 pub(crate) fn build(
     pw: &mut PhysicsWorld,
@@ -181,131 +175,86 @@ pub(crate) fn build(
     home_q: &[f64],
     combine: rapier3d::dynamics::CoefficientCombineRule,
 ) -> Result<Robot, SimError> {
-    let n = spec.links.len();
-    if n == 0 {
-        return Err(bad(
-            spec,
-            "links".into(),
-            "[]".into(),
-            "at least one link (the base)",
-        ));
-    }
-    if !finite_iso(world_from_base) {
-        return Err(bad(
-            spec,
-            "base_pose".into(),
-            format!("{world_from_base:?}"),
-            "finite",
-        ));
-    }
-    // The joint whose child is each link.
-    let mut parent_joint: Vec<Option<usize>> = vec![None; n];
-    for (j, joint) in spec.joints.iter().enumerate() {
-        let f = |s: &str| format!("joints[{j}] ({}).{s}", joint.name);
-        if joint.child_link >= n || joint.child_link == 0 {
-            return Err(bad(
-                spec,
-                f("child_link"),
-                joint.child_link.to_string(),
-                "1..links.len()",
-            ));
-        }
-        if joint.parent_link >= joint.child_link {
-            return Err(bad(
-                spec,
-                f("parent_link"),
-                joint.parent_link.to_string(),
-                "an index below child_link (links in topological order)",
-            ));
-        }
-        if parent_joint[joint.child_link].replace(j).is_some() {
-            return Err(bad(
-                spec,
-                f("child_link"),
-                joint.child_link.to_string(),
-                "a link that is the child of no other joint",
-            ));
-        }
-        if !finite_iso(&joint.parent_from_joint) {
-            return Err(bad(
-                spec,
-                f("parent_from_joint"),
-                format!("{:?}", joint.parent_from_joint),
-                "finite",
-            ));
-        }
-        if joint.kind != JointKind::Fixed {
-            if !(joint.axis.iter().all(|v| v.is_finite()) && joint.axis.norm() > 1e-9) {
-                return Err(bad(
-                    spec,
-                    f("axis"),
-                    format!("{:?}", joint.axis),
-                    "a finite non-zero vector",
-                ));
-            }
-            if !(joint.lower.is_finite() && joint.upper.is_finite() && joint.lower <= joint.upper) {
-                return Err(bad(
-                    spec,
-                    f("lower/upper"),
-                    format!("[{}, {}]", joint.lower, joint.upper),
-                    "finite limits with lower <= upper",
-                ));
-            }
-            if !(joint.effort_limit.is_finite() && joint.effort_limit > 0.0) {
-                return Err(bad(
-                    spec,
-                    f("effort_limit"),
-                    joint.effort_limit.to_string(),
-                    "> 0",
-                ));
-            }
-            if !(joint.velocity_limit.is_finite() && joint.velocity_limit > 0.0) {
-                return Err(bad(
-                    spec,
-                    f("velocity_limit"),
-                    joint.velocity_limit.to_string(),
-                    "> 0",
-                ));
-            }
-        }
-    }
-    for (i, pj) in parent_joint.iter().enumerate().skip(1) {
-        if pj.is_none() {
-            return Err(bad(
-                spec,
-                format!("links[{i}] ({})", spec.links[i].name),
-                "no parent joint".into(),
-                "every link but the base to be a joint's child",
-            ));
-        }
-    }
+    let parent_joint = spec.check(world_from_base)?;
+    let (plans, link_body) = plan_bodies(spec, &parent_joint);
+    // Fingers: movable joints whose child body carries a pad collider.
+    let mut has_pad = vec![false; plans.len()];
     for (i, l) in spec.links.iter().enumerate() {
-        if !(l.mass_kg.is_finite() && l.mass_kg >= 0.0) {
-            return Err(bad(
-                spec,
-                format!("links[{i}] ({}).mass_kg", l.name),
-                l.mass_kg.to_string(),
-                "finite and >= 0",
-            ));
+        if l.colliders.iter().any(|c| c.is_pad) {
+            has_pad[link_body[i].0] = true;
         }
-        if !finite_iso(&l.link_from_com) || l.inertia_kg_m2.iter().any(|v| !v.is_finite()) {
-            return Err(bad(
-                spec,
-                format!("links[{i}] ({}).inertia", l.name),
-                format!("{:?}", l.inertia_kg_m2),
-                "finite",
-            ));
-        }
+    }
+    let bodies = insert_bodies(pw, spec, &plans, world_from_base)?;
+    let groups = collision_groups(cfg, &plans);
+    let ctx = ColliderContext {
+        cfg,
+        link_body: &link_body,
+        bodies: &bodies,
+        groups: groups.as_deref(),
+        combine,
+    };
+    insert_colliders(pw, spec, &ctx)?;
+    let (mut arm, mut fingers) = insert_joints(pw, cfg, spec, &plans, &bodies, &has_pad)?;
+    if !(fingers.is_empty() || fingers.len() == 2) {
+        return Err(SimError::NoGripper {
+            articulation: spec.name.clone(),
+            fingers: fingers.len(),
+        });
+    }
+    if home_q.len() != arm.len() || home_q.iter().any(|q| !q.is_finite()) {
+        return Err(bad(
+            spec,
+            "home_q".into(),
+            format!("{home_q:?}"),
+            &format!("{} finite joint positions", arm.len()),
+        ));
+    }
+    let Some(flange_link) = spec.links.iter().position(|l| l.name == cfg.flange_link) else {
+        return Err(SimError::UnknownLink {
+            name: cfg.flange_link.clone(),
+            articulation: spec.name.clone(),
+        });
+    };
+    let multibody = the_multibody(pw, spec, &arm, &fingers, &bodies)?;
+    // More than 31 bodies: no group bits left, so no self-collision at all.
+    if (!cfg.self_collision || groups.is_none())
+        && let Some(mb) = pw.multibody_joints.get_multibody_mut(multibody)
+    {
+        mb.set_self_contacts_enabled(false);
+    }
+    for d in arm.iter_mut().chain(fingers.iter_mut()) {
+        d.link_id = pw
+            .multibody_joints
+            .rigid_body_link(d.body)
+            .map(|l| l.id)
+            .unwrap_or(0);
     }
 
-    // Assign links to bodies: fixed joints merge the child into the parent's body.
+    let robot = Robot {
+        name: spec.name.clone(),
+        multibody,
+        bodies,
+        link_body,
+        link_names: spec.links.iter().map(|l| l.name.clone()).collect(),
+        arm,
+        fingers,
+        flange_link,
+    };
+    // Start at home with the gripper fully open.
+    let mut q0: Vec<f64> = home_q.to_vec();
+    q0.extend(robot.fingers.iter().map(|f| f.upper));
+    robot.set_positions(pw, &q0, cfg.joint_damping);
+    Ok(robot)
+}
+
+/// The robot's bodies (fixed joints merge the child into the parent's body) with their
+/// accumulated mass, and per link its body and pose in that body's frame.
+fn plan_bodies(
+    spec: &ArticulationSpec,
+    parent_joint: &[Option<usize>],
+) -> (Vec<BodyPlan>, Vec<(usize, Isometry3<f64>)>) {
+    let n = spec.links.len();
     let mut link_body: Vec<(usize, Isometry3<f64>)> = vec![(0, Isometry3::identity()); n];
-    struct BodyPlan {
-        name: String,
-        /// (parent body, body_from_joint in the parent body, joint index)
-        joint: Option<(usize, Isometry3<f64>, usize)>,
-        mass: MassAcc,
-    }
     let mut plans = vec![BodyPlan {
         name: spec.links[0].name.clone(),
         joint: None,
@@ -336,16 +285,16 @@ pub(crate) fn build(
             .mass
             .add(l.mass_kg, body_from_com.translation.vector, inertia);
     }
+    (plans, link_body)
+}
 
-    // Fingers: movable joints whose child body carries a pad collider.
-    let mut has_pad = vec![false; plans.len()];
-    for (i, l) in spec.links.iter().enumerate() {
-        if l.colliders.iter().any(|c| c.is_pad) {
-            has_pad[link_body[i].0] = true;
-        }
-    }
-
-    // Bodies.
+/// Inserts the bodies: the base fixed, the others dynamic with their merged mass.
+fn insert_bodies(
+    pw: &mut PhysicsWorld,
+    spec: &ArticulationSpec,
+    plans: &[BodyPlan],
+    world_from_base: &Isometry3<f64>,
+) -> Result<Vec<(RigidBodyHandle, String)>, SimError> {
     let mut bodies = Vec::with_capacity(plans.len());
     for (b, plan) in plans.iter().enumerate() {
         let builder = if b == 0 {
@@ -373,9 +322,13 @@ pub(crate) fn build(
             .insert(builder.pose(to_pose(world_from_base)).build());
         bodies.push((h, plan.name.clone()));
     }
+    Ok(bodies)
+}
 
-    // Self-collision filter: robot body b is in group bit b + 1 (bit 0 is the environment's
-    // default group) and ignores the robot bodies within `self_collision_skip_hops` joints.
+/// Self-collision filter: robot body b is in group bit b + 1 (bit 0 is the environment's
+/// default group) and ignores the robot bodies within `self_collision_skip_hops` joints.
+/// `None` with more than 31 bodies (no group bits left).
+fn collision_groups(cfg: &WorldConfig, plans: &[BodyPlan]) -> Option<Vec<InteractionGroups>> {
     let parent: Vec<Option<usize>> = plans.iter().map(|p| p.joint.map(|j| j.0)).collect();
     let chain = |mut b: usize| {
         let mut up = vec![b];
@@ -391,7 +344,7 @@ pub(crate) fn build(
         let lca = ca.get(common).copied().unwrap_or(0);
         common + cb.iter().position(|x| *x == lca).unwrap_or(cb.len())
     };
-    let groups: Option<Vec<InteractionGroups>> = (plans.len() <= 31).then(|| {
+    (plans.len() <= 31).then(|| {
         (0..plans.len())
             .map(|a| {
                 let mut filter = u32::MAX;
@@ -407,11 +360,26 @@ pub(crate) fn build(
                 )
             })
             .collect()
-    });
+    })
+}
 
-    // Colliders.
+/// What [`insert_colliders`] attaches the colliders to.
+struct ColliderContext<'a> {
+    cfg: &'a WorldConfig,
+    link_body: &'a [(usize, Isometry3<f64>)],
+    bodies: &'a [(RigidBodyHandle, String)],
+    groups: Option<&'a [InteractionGroups]>,
+    combine: rapier3d::dynamics::CoefficientCombineRule,
+}
+
+/// Inserts every link's colliders on its body, pads with the pad friction.
+fn insert_colliders(
+    pw: &mut PhysicsWorld,
+    spec: &ArticulationSpec,
+    ctx: &ColliderContext<'_>,
+) -> Result<(), SimError> {
     for (i, l) in spec.links.iter().enumerate() {
-        let (b, body_from_link) = link_body[i];
+        let (b, body_from_link) = ctx.link_body[i];
         for (c, col) in l.colliders.iter().enumerate() {
             let (shape, shape_from_rapier) = shared_shape(&col.shape).ok_or_else(|| {
                 bad(
@@ -431,26 +399,35 @@ pub(crate) fn build(
             }
             let pose = body_from_link * col.link_from_shape * shape_from_rapier;
             let friction = if col.is_pad {
-                cfg.pad_friction
+                ctx.cfg.pad_friction
             } else {
-                cfg.robot_friction
+                ctx.cfg.robot_friction
             };
-            let group = groups
-                .as_ref()
-                .map_or(InteractionGroups::default(), |g| g[b]);
+            let group = ctx.groups.map_or(InteractionGroups::default(), |g| g[b]);
             let collider = ColliderBuilder::new(shape)
                 .collision_groups(group)
                 .position(to_pose(&pose))
                 .density(0.0)
                 .friction(friction as f32)
-                .friction_combine_rule(combine)
+                .friction_combine_rule(ctx.combine)
                 .build();
             pw.colliders
-                .insert_with_parent(collider, bodies[b].0, &mut pw.bodies);
+                .insert_with_parent(collider, ctx.bodies[b].0, &mut pw.bodies);
         }
     }
+    Ok(())
+}
 
-    // Joints.
+/// Inserts the movable joints with their limits and position drives; returns the arm's
+/// drives and the fingers' (joints whose child body has a pad), each in spec order.
+fn insert_joints(
+    pw: &mut PhysicsWorld,
+    cfg: &WorldConfig,
+    spec: &ArticulationSpec,
+    plans: &[BodyPlan],
+    bodies: &[(RigidBodyHandle, String)],
+    has_pad: &[bool],
+) -> Result<(Vec<Drive>, Vec<Drive>), SimError> {
     let mut arm = Vec::new();
     let mut fingers = Vec::new();
     for (b, plan) in plans.iter().enumerate() {
@@ -503,73 +480,34 @@ pub(crate) fn build(
             arm.push(drive)
         }
     }
-    if !(fingers.is_empty() || fingers.len() == 2) {
-        return Err(SimError::NoGripper {
-            articulation: spec.name.clone(),
-            fingers: fingers.len(),
-        });
-    }
-    if home_q.len() != arm.len() || home_q.iter().any(|q| !q.is_finite()) {
-        return Err(bad(
-            spec,
-            "home_q".into(),
-            format!("{home_q:?}"),
-            &format!("{} finite joint positions", arm.len()),
-        ));
-    }
-    let Some(flange_link) = spec.links.iter().position(|l| l.name == cfg.flange_link) else {
-        return Err(SimError::UnknownLink {
-            name: cfg.flange_link.clone(),
-            articulation: spec.name.clone(),
-        });
-    };
-    let multibody = if arm.is_empty() && fingers.is_empty() {
+    Ok((arm, fingers))
+}
+
+/// The multibody the joints were inserted into (an error when there is no movable joint).
+fn the_multibody(
+    pw: &PhysicsWorld,
+    spec: &ArticulationSpec,
+    arm: &[Drive],
+    fingers: &[Drive],
+    bodies: &[(RigidBodyHandle, String)],
+) -> Result<MultibodyIndex, SimError> {
+    if arm.is_empty() && fingers.is_empty() {
         return Err(bad(
             spec,
             "joints".into(),
             "no movable joint".into(),
             "at least one revolute or prismatic joint",
         ));
-    } else {
-        let h = arm
-            .first()
-            .or(fingers.first())
-            .map(|d| d.body)
-            .unwrap_or(bodies[0].0);
-        pw.multibody_joints
-            .rigid_body_link(h)
-            .map(|l| l.multibody)
-            .ok_or_else(|| bad(spec, "joints".into(), "no multibody".into(), "a multibody"))?
-    };
-    // More than 31 bodies: no group bits left, so no self-collision at all.
-    if (!cfg.self_collision || groups.is_none())
-        && let Some(mb) = pw.multibody_joints.get_multibody_mut(multibody)
-    {
-        mb.set_self_contacts_enabled(false);
     }
-    for d in arm.iter_mut().chain(fingers.iter_mut()) {
-        d.link_id = pw
-            .multibody_joints
-            .rigid_body_link(d.body)
-            .map(|l| l.id)
-            .unwrap_or(0);
-    }
-
-    let robot = Robot {
-        name: spec.name.clone(),
-        multibody,
-        bodies,
-        link_body,
-        link_names: spec.links.iter().map(|l| l.name.clone()).collect(),
-        arm,
-        fingers,
-        flange_link,
-    };
-    // Start at home with the gripper fully open.
-    let mut q0: Vec<f64> = home_q.to_vec();
-    q0.extend(robot.fingers.iter().map(|f| f.upper));
-    robot.set_positions(pw, &q0, cfg.joint_damping);
-    Ok(robot)
+    let h = arm
+        .first()
+        .or(fingers.first())
+        .map(|d| d.body)
+        .unwrap_or(bodies[0].0);
+    pw.multibody_joints
+        .rigid_body_link(h)
+        .map(|l| l.multibody)
+        .ok_or_else(|| bad(spec, "joints".into(), "no multibody".into(), "a multibody"))
 }
 
 impl Robot {

@@ -6,6 +6,8 @@
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
+use super::error::SimError;
+
 /// A collision shape in its own frame.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ShapeSpec {
@@ -148,4 +150,164 @@ pub struct TableSpec {
     pub thickness_m: f64,
     /// Friction coefficient of the top.
     pub friction: f64,
+}
+
+/// An [`ArticulationSpec`] field that the world cannot be built from.
+pub(super) fn bad(
+    spec: &ArticulationSpec,
+    field: String,
+    value: String,
+    expected: &str,
+) -> SimError {
+    SimError::InvalidArticulation {
+        articulation: spec.name.clone(),
+        field,
+        value,
+        expected: expected.to_string(),
+    }
+}
+
+/// Whether every component of `iso` is finite.
+pub(super) fn finite_iso(iso: &Isometry3<f64>) -> bool {
+    iso.translation.vector.iter().all(|v| v.is_finite())
+        && iso.rotation.coords.iter().all(|v| v.is_finite())
+}
+
+impl ArticulationSpec {
+    /// Checks that the world can be built from the spec with its base at `world_from_base`
+    /// (links in topological order, every link but the base a joint's child, finite poses,
+    /// limits and inertias), and returns the index of each link's parent joint (`None` for
+    /// the base).
+    pub(super) fn check(
+        &self,
+        world_from_base: &Isometry3<f64>,
+    ) -> Result<Vec<Option<usize>>, SimError> {
+        let n = self.links.len();
+        if n == 0 {
+            return Err(bad(
+                self,
+                "links".into(),
+                "[]".into(),
+                "at least one link (the base)",
+            ));
+        }
+        if !finite_iso(world_from_base) {
+            return Err(bad(
+                self,
+                "base_pose".into(),
+                format!("{world_from_base:?}"),
+                "finite",
+            ));
+        }
+        let mut parent_joint: Vec<Option<usize>> = vec![None; n];
+        for (j, joint) in self.joints.iter().enumerate() {
+            self.check_joint(j, joint, &mut parent_joint)?;
+        }
+        for (i, pj) in parent_joint.iter().enumerate().skip(1) {
+            if pj.is_none() {
+                return Err(bad(
+                    self,
+                    format!("links[{i}] ({})", self.links[i].name),
+                    "no parent joint".into(),
+                    "every link but the base to be a joint's child",
+                ));
+            }
+        }
+        self.check_links()?;
+        Ok(parent_joint)
+    }
+
+    /// Checks joint `j` and records it as the parent joint of its child link.
+    fn check_joint(
+        &self,
+        j: usize,
+        joint: &JointSpec,
+        parent_joint: &mut [Option<usize>],
+    ) -> Result<(), SimError> {
+        let n = self.links.len();
+        let f = |s: &str| format!("joints[{j}] ({}).{s}", joint.name);
+        if joint.child_link >= n || joint.child_link == 0 {
+            return Err(bad(
+                self,
+                f("child_link"),
+                joint.child_link.to_string(),
+                "1..links.len()",
+            ));
+        }
+        if joint.parent_link >= joint.child_link {
+            return Err(bad(
+                self,
+                f("parent_link"),
+                joint.parent_link.to_string(),
+                "an index below child_link (links in topological order)",
+            ));
+        }
+        if parent_joint[joint.child_link].replace(j).is_some() {
+            return Err(bad(
+                self,
+                f("child_link"),
+                joint.child_link.to_string(),
+                "a link that is the child of no other joint",
+            ));
+        }
+        if !finite_iso(&joint.parent_from_joint) {
+            return Err(bad(
+                self,
+                f("parent_from_joint"),
+                format!("{:?}", joint.parent_from_joint),
+                "finite",
+            ));
+        }
+        if joint.kind == JointKind::Fixed {
+            return Ok(());
+        }
+        if !(joint.axis.iter().all(|v| v.is_finite()) && joint.axis.norm() > 1e-9) {
+            return Err(bad(
+                self,
+                f("axis"),
+                format!("{:?}", joint.axis),
+                "a finite non-zero vector",
+            ));
+        }
+        if !(joint.lower.is_finite() && joint.upper.is_finite() && joint.lower <= joint.upper) {
+            return Err(bad(
+                self,
+                f("lower/upper"),
+                format!("[{}, {}]", joint.lower, joint.upper),
+                "finite limits with lower <= upper",
+            ));
+        }
+        for (field, v) in [
+            ("effort_limit", joint.effort_limit),
+            ("velocity_limit", joint.velocity_limit),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(self, f(field), v.to_string(), "> 0"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks every link's mass and inertia.
+    fn check_links(&self) -> Result<(), SimError> {
+        for (i, l) in self.links.iter().enumerate() {
+            if !(l.mass_kg.is_finite() && l.mass_kg >= 0.0) {
+                return Err(bad(
+                    self,
+                    format!("links[{i}] ({}).mass_kg", l.name),
+                    l.mass_kg.to_string(),
+                    "finite and >= 0",
+                ));
+            }
+            if !finite_iso(&l.link_from_com) || l.inertia_kg_m2.iter().any(|v| !v.is_finite()) {
+                return Err(bad(
+                    self,
+                    format!("links[{i}] ({}).inertia", l.name),
+                    format!("{:?}", l.inertia_kg_m2),
+                    "finite",
+                ));
+            }
+        }
+        Ok(())
+    }
 }
