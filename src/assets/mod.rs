@@ -1,5 +1,6 @@
-//! Asset loading: URDF robots, meshes (OBJ/MTL/STL), real scans (the [`ScanSource`] seam, with
-//! YCB folders as its one source) and procedural object classes.
+//! Asset loading: URDF robots and their profiles (`NAME.profile.toml`), meshes (OBJ/MTL/STL),
+//! real scans (the [`ScanSource`] seam, with YCB folders as its one source) and procedural
+//! object classes.
 
 mod context;
 mod kinematics;
@@ -8,15 +9,13 @@ mod mesh_file;
 mod obj;
 mod objects;
 mod package;
+mod profile;
 mod scan_source;
 mod stl;
 mod urdf;
 mod ycb;
 
-pub use context::{
-    FLANGE_LINK, TCP_LINK, add_library_to_context, add_robot_to_context, arm_chain,
-    scene_package_path,
-};
+pub use context::{add_library_to_context, add_robot_to_context, arm_chain, scene_package_path};
 pub use kinematics::{Chain, JointAxis};
 pub use mesh::{Material, Mesh, Texture};
 pub use mesh_file::{MeshError, SUPPORTED_MESH_EXTENSIONS, load_mesh_file};
@@ -31,6 +30,7 @@ pub use objects::{
     INDEPENDENT_CORRELATION, RatioSpread, ShapeVariation, VARIES_FACTOR, shape_variation,
 };
 pub use package::{PACKAGE_PATH_ENV, PackagePath};
+pub use profile::{GripperGeometry, ProfileError, RobotProfile, load_profile, profile_path};
 pub use scan_source::{ScanEntry, ScanError, ScanObject, ScanSource};
 pub use stl::load_stl;
 pub use urdf::{
