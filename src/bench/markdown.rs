@@ -239,8 +239,34 @@ fn objects_line(s: &Summary) -> String {
 /// `summary.md`: the headline rates with 95% intervals, then breakdowns by verb, class and
 /// scene, failure reasons and stage times. Also the table `handme bench` prints at the end.
 pub fn summary_markdown(s: &Summary) -> String {
-    use Align::{Left, Right};
     let mut md = String::new();
+    head_lines(&mut md, s);
+    headline_table(&mut md, s);
+    md.push_str(
+        "\nGrasp success is over attempted grasps; the other rates are over all episodes.\n",
+    );
+    md.push_str("Breakdown cells: rate (95% interval), in percent.\n");
+    md.push_str(&side_section(s));
+
+    md.push_str("\n## By verb\n\n");
+    md.push_str(&group_table("verb", &s.by_verb));
+    md.push_str("\n## By class of the right object\n\n");
+    md.push_str(&group_table("class", &s.by_class));
+
+    grasp_class_section(&mut md, s);
+    if s.by_scene.len() > 1 {
+        md.push_str("\n## By scene\n\n");
+        md.push_str(&group_table("scene", &s.by_scene));
+    }
+
+    failure_sections(&mut md, s);
+    timing_section(&mut md, s);
+    md
+}
+
+/// The title, the run line (retriever, grasper, seed, episodes, wall time), the objects
+/// line and the scenes left out.
+fn head_lines(md: &mut String, s: &Summary) {
     let _ = writeln!(md, "# handme bench: {}\n", s.out);
     let _ = writeln!(
         md,
@@ -256,7 +282,11 @@ pub fn summary_markdown(s: &Summary) -> String {
     for (scene, why) in skipped_scenes(s) {
         let _ = writeln!(md, "scene `{scene}` left out: {why}\n");
     }
+}
 
+/// The headline rates with their intervals and counts.
+fn headline_table(md: &mut String, s: &Summary) {
+    use Align::{Left, Right};
     let headline = |name: &str, k: usize, n: usize, rate: f64, ci: [f64; 2]| {
         vec![
             name.to_string(),
@@ -300,17 +330,11 @@ pub fn summary_markdown(s: &Summary) -> String {
         &[Left, Right, Right, Right],
         &rows,
     ));
-    md.push_str(
-        "\nGrasp success is over attempted grasps; the other rates are over all episodes.\n",
-    );
-    md.push_str("Breakdown cells: rate (95% interval), in percent.\n");
-    md.push_str(&side_section(s));
+}
 
-    md.push_str("\n## By verb\n\n");
-    md.push_str(&group_table("verb", &s.by_verb));
-    md.push_str("\n## By class of the right object\n\n");
-    md.push_str(&group_table("class", &s.by_class));
-
+/// Grasps by class of the grasped object (nothing when no grasp was attempted).
+fn grasp_class_section(md: &mut String, s: &Summary) {
+    use Align::{Left, Right};
     if !s.grasp_by_class.is_empty() {
         md.push_str("\n## Grasps by class of the grasped object\n\n");
         let rows: Vec<Vec<String>> = s
@@ -331,12 +355,11 @@ pub fn summary_markdown(s: &Summary) -> String {
             &rows,
         ));
     }
+}
 
-    if s.by_scene.len() > 1 {
-        md.push_str("\n## By scene\n\n");
-        md.push_str(&group_table("scene", &s.by_scene));
-    }
-
+/// Failure reasons over episodes, then grasp failures over grasps.
+fn failure_sections(md: &mut String, s: &Summary) {
+    use Align::{Left, Right};
     md.push_str("\n## Failure reasons\n\n");
     if s.failures.is_empty() {
         md.push_str("No failures.\n");
@@ -371,7 +394,11 @@ pub fn summary_markdown(s: &Summary) -> String {
             &rows,
         ));
     }
+}
 
+/// Stage times (median, p95, mean, share) and the simulated-to-wall ratio.
+fn timing_section(md: &mut String, s: &Summary) {
+    use Align::{Left, Right};
     md.push_str("\n## Stage times (wall clock, per episode)\n\n");
     let t = &s.timing;
     let stage = |name: &str, st: &StageTiming| {
@@ -402,5 +429,4 @@ pub fn summary_markdown(s: &Summary) -> String {
         duration(t.sim_s_total),
         t.sim_to_wall
     );
-    md
 }
