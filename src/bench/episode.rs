@@ -14,7 +14,7 @@ use crate::grasp::scene_robot;
 use crate::lang::{TemplateKind, TemplateRole, render_command, templates};
 use crate::model::{Side, Split};
 use crate::render::CropConfig;
-use crate::scene::{Candidates, CommandStyle, Scene, TemplateSet};
+use crate::scene::{Candidates, CommandStyle, Episodes, Scene, TemplateSet};
 use crate::seed::derive_seed;
 
 use super::builtin::GroundTruth;
@@ -187,105 +187,12 @@ pub fn plan_scene_episodes(
 ) -> Result<Vec<EpisodeSpec>, BenchError> {
     let eps = &scene.episodes;
     let file = scene.source.display().to_string();
-    let bad = |message: String| BenchError::Scene {
-        file: file.clone(),
-        message,
-    };
-    let explicit: Vec<&str> = scene
-        .objects
-        .placed
-        .iter()
-        .map(|p| p.class.as_str())
-        .collect();
-    for c in &explicit {
-        lib.get(c)
-            .map_err(|e| bad(format!("objects.placed: {e}")))?;
-    }
-    let pool: Vec<String> = scene
-        .objects
-        .sample
-        .as_ref()
-        .map(|s| s.pool.clone())
-        .unwrap_or_default();
-    for c in &pool {
-        lib.get(c)
-            .map_err(|e| bad(format!("objects.sample.pool: {e}")))?;
-    }
-    let n_sample = scene.objects.sample.as_ref().map_or(0, |s| s.count);
-
-    // Every verb any object of the scene affords, sorted.
-    let mut verbs: Vec<String> = explicit
-        .iter()
-        .map(|c| c.to_string())
-        .chain(pool.iter().cloned())
-        .filter_map(|c| lib.get(&c).ok().map(|k| k.verbs.clone()))
-        .flatten()
-        .collect();
-    verbs.sort();
-    verbs.dedup();
-
-    // The verbs for which a table can be drawn at all.
-    let possible: Vec<String> = verbs
-        .into_iter()
-        .filter(|v| {
-            if n_sample == 0 {
-                return fits(lib, &explicit, v, eps.candidates, answers);
-            }
-            let explicit_pos: Vec<&str> = explicit
-                .iter()
-                .copied()
-                .filter(|c| affords(lib, c, v))
-                .collect();
-            if explicit_pos.iter().any(|c| !answerable(lib, c, answers)) {
-                return false;
-            }
-            let usable = usable_pool(lib, &pool, v, answers);
-            let pool_pos = usable.iter().filter(|c| affords(lib, c, v)).count();
-            let pool_neg = usable.len() - pool_pos;
-            match eps.candidates {
-                Candidates::ExactlyOne => match explicit_pos.len() {
-                    0 => pool_pos >= 1 && pool_neg >= n_sample - 1,
-                    1 => pool_neg >= n_sample,
-                    _ => false,
-                },
-                Candidates::OneOrMore => {
-                    (!explicit_pos.is_empty() || pool_pos >= 1) && usable.len() >= n_sample
-                }
-            }
-        })
-        .collect();
+    let objects = SceneObjects::of(scene, lib, &file)?;
+    let possible = objects.possible_verbs(lib, eps.candidates, answers);
     if possible.is_empty() {
-        return Err(BenchError::NoAnswer {
-            file: file.clone(),
-            message: format!(
-                "no verb can be asked for under candidates = {:?}{}: expected objects of which \
-                 {} affords a verb (and is graspable{})",
-                eps.candidates,
-                answers.answers.side().map_or(String::new(), |s| format!(
-                    " with answers from the `{s}` classes"
-                )),
-                match eps.candidates {
-                    Candidates::ExactlyOne => "exactly one",
-                    Candidates::OneOrMore => "at least one",
-                },
-                answers
-                    .answers
-                    .side()
-                    .map_or(String::new(), |s| format!(" and of a `{s}` class"))
-            ),
-        });
+        return Err(no_verb_error(file, eps.candidates, answers));
     }
-
-    let kind = match eps.command_style {
-        CommandStyle::VerbOnly => TemplateKind::VerbOnly,
-        CommandStyle::NounAndVerb => TemplateKind::NounAndVerb,
-    };
-    let role = match eps.templates {
-        TemplateSet::Train => TemplateRole::Train,
-        TemplateSet::Eval => TemplateRole::HeldOut,
-        TemplateSet::All => TemplateRole::All,
-    };
-    let phrasings = templates(kind, role);
+    let phrasings = phrasings(eps);
     let scene_seed = derive_seed(run_seed, STREAM_EPISODE, eps.seed);
 
     let mut out = Vec::with_capacity(count);
@@ -293,54 +200,8 @@ pub fn plan_scene_episodes(
         let seed = derive_seed(scene_seed, STREAM_EPISODE, k as u64);
         let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, STREAM_PLAN, 0));
         let verb = possible[rng.random_range(0..possible.len())].clone();
-        let mut sampled = Vec::new();
-        let positive: String;
-        if n_sample == 0 {
-            let mut pos: Vec<&str> = explicit
-                .iter()
-                .copied()
-                .filter(|c| affords(lib, c, &verb) && answerable(lib, c, answers))
-                .collect();
-            pos.sort();
-            positive = pos[rng.random_range(0..pos.len())].to_string();
-        } else {
-            let explicit_pos: Vec<&str> = explicit
-                .iter()
-                .copied()
-                .filter(|c| affords(lib, c, &verb))
-                .collect();
-            let usable = usable_pool(lib, &pool, &verb, answers);
-            let mut pos: Vec<&String> = usable
-                .iter()
-                .copied()
-                .filter(|c| affords(lib, c, &verb))
-                .collect();
-            if let Some(p) = explicit_pos.first() {
-                positive = p.to_string();
-            } else {
-                // Planning kept only verbs with a usable positive in the pool.
-                if pos.is_empty() {
-                    return Err(bad(format!(
-                        "no graspable class of the pool affords {verb:?}"
-                    )));
-                }
-                let p = pos.remove(rng.random_range(0..pos.len()));
-                positive = p.clone();
-                sampled.push(p.clone());
-            }
-            let rest = n_sample - sampled.len();
-            let mut others: Vec<&String> = usable
-                .iter()
-                .copied()
-                .filter(|c| !sampled.contains(c))
-                .filter(|c| eps.candidates == Candidates::OneOrMore || !affords(lib, c, &verb))
-                .collect();
-            others.sort();
-            others.dedup();
-            others.shuffle(&mut rng);
-            sampled.extend(others.into_iter().take(rest).cloned());
-            sampled.shuffle(&mut rng);
-        }
+        let (positive, sampled) =
+            objects.draw(lib, &verb, eps.candidates, answers, &mut rng, &file)?;
         let template = phrasings[rng.random_range(0..phrasings.len())].to_string();
         let noun = lib
             .get(&positive)
@@ -367,6 +228,217 @@ pub fn plan_scene_episodes(
         });
     }
     Ok(out)
+}
+
+/// The phrasings an episode's command is drawn from: the scene's command style and
+/// template set.
+fn phrasings(eps: &Episodes) -> &'static [&'static str] {
+    let kind = match eps.command_style {
+        CommandStyle::VerbOnly => TemplateKind::VerbOnly,
+        CommandStyle::NounAndVerb => TemplateKind::NounAndVerb,
+    };
+    let role = match eps.templates {
+        TemplateSet::Train => TemplateRole::Train,
+        TemplateSet::Eval => TemplateRole::HeldOut,
+        TemplateSet::All => TemplateRole::All,
+    };
+    templates(kind, role)
+}
+
+/// The error of a scene none of whose verbs can be asked for under its `candidates` rule
+/// and the run's answers.
+fn no_verb_error(file: String, candidates: Candidates, answers: &AnswerRule<'_>) -> BenchError {
+    BenchError::NoAnswer {
+        file,
+        message: format!(
+            "no verb can be asked for under candidates = {:?}{}: expected objects of which \
+             {} affords a verb (and is graspable{})",
+            candidates,
+            answers.answers.side().map_or(String::new(), |s| format!(
+                " with answers from the `{s}` classes"
+            )),
+            match candidates {
+                Candidates::ExactlyOne => "exactly one",
+                Candidates::OneOrMore => "at least one",
+            },
+            answers
+                .answers
+                .side()
+                .map_or(String::new(), |s| format!(" and of a `{s}` class"))
+        ),
+    }
+}
+
+/// The objects of a scene that episodes are planned from: its placed classes and its
+/// sample pool (all checked to be in the library).
+struct SceneObjects<'a> {
+    /// The classes of `[[objects.placed]]`, in order.
+    explicit: Vec<&'a str>,
+    /// The classes of `[objects.sample] pool`.
+    pool: Vec<String>,
+    /// How many pool classes each episode samples (0: none).
+    n_sample: usize,
+}
+
+impl<'a> SceneObjects<'a> {
+    /// The objects of `scene`; an unknown class is an error naming `file` and the field.
+    fn of(scene: &'a Scene, lib: &ObjectLibrary, file: &str) -> Result<Self, BenchError> {
+        let bad = |message: String| BenchError::Scene {
+            file: file.to_string(),
+            message,
+        };
+        let explicit: Vec<&str> = scene
+            .objects
+            .placed
+            .iter()
+            .map(|p| p.class.as_str())
+            .collect();
+        for c in &explicit {
+            lib.get(c)
+                .map_err(|e| bad(format!("objects.placed: {e}")))?;
+        }
+        let pool: Vec<String> = scene
+            .objects
+            .sample
+            .as_ref()
+            .map(|s| s.pool.clone())
+            .unwrap_or_default();
+        for c in &pool {
+            lib.get(c)
+                .map_err(|e| bad(format!("objects.sample.pool: {e}")))?;
+        }
+        let n_sample = scene.objects.sample.as_ref().map_or(0, |s| s.count);
+
+        Ok(Self {
+            explicit,
+            pool,
+            n_sample,
+        })
+    }
+
+    /// The verbs any object of the scene affords for which a table can be drawn at all,
+    /// sorted.
+    fn possible_verbs(
+        &self,
+        lib: &ObjectLibrary,
+        candidates: Candidates,
+        answers: &AnswerRule<'_>,
+    ) -> Vec<String> {
+        let mut verbs: Vec<String> = self
+            .explicit
+            .iter()
+            .map(|c| c.to_string())
+            .chain(self.pool.iter().cloned())
+            .filter_map(|c| lib.get(&c).ok().map(|k| k.verbs.clone()))
+            .flatten()
+            .collect();
+        verbs.sort();
+        verbs.dedup();
+        verbs
+            .into_iter()
+            .filter(|v| self.verb_possible(lib, v, candidates, answers))
+            .collect()
+    }
+
+    /// Whether a table asking for `v` can be drawn: the objects that afford it are
+    /// answerable and the pool has enough of the right kinds for the `candidates` rule.
+    fn verb_possible(
+        &self,
+        lib: &ObjectLibrary,
+        v: &str,
+        candidates: Candidates,
+        answers: &AnswerRule<'_>,
+    ) -> bool {
+        let (explicit, pool, n_sample) = (&self.explicit, &self.pool, self.n_sample);
+        if n_sample == 0 {
+            return fits(lib, explicit, v, candidates, answers);
+        }
+        let explicit_pos: Vec<&str> = explicit
+            .iter()
+            .copied()
+            .filter(|c| affords(lib, c, v))
+            .collect();
+        if explicit_pos.iter().any(|c| !answerable(lib, c, answers)) {
+            return false;
+        }
+        let usable = usable_pool(lib, pool, v, answers);
+        let pool_pos = usable.iter().filter(|c| affords(lib, c, v)).count();
+        let pool_neg = usable.len() - pool_pos;
+        match candidates {
+            Candidates::ExactlyOne => match explicit_pos.len() {
+                0 => pool_pos >= 1 && pool_neg >= n_sample - 1,
+                1 => pool_neg >= n_sample,
+                _ => false,
+            },
+            Candidates::OneOrMore => {
+                (!explicit_pos.is_empty() || pool_pos >= 1) && usable.len() >= n_sample
+            }
+        }
+    }
+
+    /// Draws an episode's objects for `verb`: the answer class (an explicit object that
+    /// affords it, else one drawn from the pool) and the sampled classes, from `rng`.
+    fn draw(
+        &self,
+        lib: &ObjectLibrary,
+        verb: &str,
+        candidates: Candidates,
+        answers: &AnswerRule<'_>,
+        rng: &mut ChaCha8Rng,
+        file: &str,
+    ) -> Result<(String, Vec<String>), BenchError> {
+        let (explicit, pool, n_sample) = (&self.explicit, &self.pool, self.n_sample);
+        let mut sampled = Vec::new();
+        let positive: String;
+        if n_sample == 0 {
+            let mut pos: Vec<&str> = explicit
+                .iter()
+                .copied()
+                .filter(|c| affords(lib, c, verb) && answerable(lib, c, answers))
+                .collect();
+            pos.sort();
+            positive = pos[rng.random_range(0..pos.len())].to_string();
+        } else {
+            let explicit_pos: Vec<&str> = explicit
+                .iter()
+                .copied()
+                .filter(|c| affords(lib, c, verb))
+                .collect();
+            let usable = usable_pool(lib, pool, verb, answers);
+            let mut pos: Vec<&String> = usable
+                .iter()
+                .copied()
+                .filter(|c| affords(lib, c, verb))
+                .collect();
+            if let Some(p) = explicit_pos.first() {
+                positive = p.to_string();
+            } else {
+                // Planning kept only verbs with a usable positive in the pool.
+                if pos.is_empty() {
+                    return Err(BenchError::Scene {
+                        file: file.to_string(),
+                        message: format!("no graspable class of the pool affords {verb:?}"),
+                    });
+                }
+                let p = pos.remove(rng.random_range(0..pos.len()));
+                positive = p.clone();
+                sampled.push(p.clone());
+            }
+            let rest = n_sample - sampled.len();
+            let mut others: Vec<&String> = usable
+                .iter()
+                .copied()
+                .filter(|c| !sampled.contains(c))
+                .filter(|c| candidates == Candidates::OneOrMore || !affords(lib, c, verb))
+                .collect();
+            others.sort();
+            others.dedup();
+            others.shuffle(rng);
+            sampled.extend(others.into_iter().take(rest).cloned());
+            sampled.shuffle(rng);
+        }
+        Ok((positive, sampled))
+    }
 }
 
 /// The scene of one episode: the scene with its sample pool replaced by the episode's
