@@ -103,18 +103,7 @@ fn publish(tmp: &Path, out: &Path) -> Result<(), CliError> {
 pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
     let t0 = Instant::now();
     let scene = scene::load_scene(&args.scene).map_err(CliError::user)?;
-    let cam = match &args.camera {
-        Some(name) => scene.camera(name).ok_or_else(|| {
-            let names: Vec<&str> = scene.cameras.iter().map(|c| c.name.as_str()).collect();
-            CliError::user(anyhow!(
-                "{}: --camera {name:?}: no such camera (expected one of {names:?})",
-                args.scene.display()
-            ))
-        })?,
-        None => scene.cameras.first().ok_or_else(|| {
-            CliError::user(anyhow!("{}: the scene has no camera", args.scene.display()))
-        })?,
-    };
+    let cam = pick_camera(args, &scene)?;
     if args.crop_size == 0 || args.crop_size > 4096 {
         return Err(CliError::user(anyhow!(
             "--crop-size {}: expected 1..=4096 pixels",
@@ -159,80 +148,15 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
     // Everything goes into a temporary sibling folder first, then replaces --out at once.
     let tmp = sibling(&args.out, "tmp")?;
     let _ = std::fs::remove_dir_all(&tmp);
-    let result = (|| -> Result<Vec<Value>, CliError> {
-        std::fs::create_dir_all(tmp.join("crops")).map_err(|e| write_err(&tmp, e))?;
-        let p = tmp.join("rgb.png");
-        frame
-            .rgb
-            .save_with_format(&p, image::ImageFormat::Png)
-            .map_err(|e| write_err(&p, e))?;
-        frame
-            .save_depth_png_mm(&tmp.join("depth.png"))
-            .map_err(CliError::internal)?;
-        let p = tmp.join("seg.png");
-        frame
-            .seg_false_colour()
-            .save_with_format(&p, image::ImageFormat::Png)
-            .map_err(|e| write_err(&p, e))?;
-        let mut cam_json = render::camera_json(&camera);
-        cam_json["name"] = Value::from(cam.name.clone());
-        cam_json["near_m"] = Value::from(cam.near_m);
-        cam_json["far_m"] = Value::from(cam.far_m);
-        let p = tmp.join("camera.json");
-        std::fs::write(
-            &p,
-            serde_json::to_string_pretty(&cam_json).unwrap_or_default() + "\n",
-        )
-        .map_err(|e| write_err(&p, e))?;
-        let mut rows = Vec::new();
-        for o in setup.meshes.objects() {
-            let crop = crops.iter().find(|c| c.instance_id == o.instance_id);
-            let pose = setup.world.object_pose(o.world_index);
-            let mut crop_file = Value::Null;
-            if let Some(img) = crop.and_then(|c| c.image.as_ref()) {
-                let rel = format!("crops/{}.png", o.name);
-                let p = tmp.join(&rel);
-                img.save_with_format(&p, image::ImageFormat::Png)
-                    .map_err(|e| write_err(&p, e))?;
-                crop_file = Value::from(rel);
-            }
-            rows.push(json!({
-                "id": o.instance_id,
-                "class": o.class_id,
-                "instance": o.name,
-                "seg_color": render::id_colour(o.instance_id),
-                "pose": pose.as_ref().map(render::pose_json),
-                "visible_px": crop.map_or(0, |c| c.visible_px),
-                "unoccluded_px": crop.map_or(0, |c| c.unoccluded_px),
-                "occluded_fraction": crop.map_or(1.0, |c| c.occluded_fraction),
-                "flagged": crop.is_none_or(|c| c.flagged_low_visibility),
-                "crop": crop_file,
-            }));
-        }
-        let objects_json = json!({
-            "scene": scene.source.display().to_string(),
-            "seed": args.seed,
-            "camera": cam.name,
-            "crop_size": args.crop_size,
-            "crop_mode": format!("{:?}", args.crop_mode).to_lowercase(),
-            "reserved_ids": {
-                "background": render::ID_BACKGROUND,
-                "table": render::ID_TABLE,
-                "robot": render::ID_ROBOT,
-                "floor": render::ID_FLOOR,
-            },
-            "objects": rows,
-        });
-        let p = tmp.join("objects.json");
-        std::fs::write(
-            &p,
-            serde_json::to_string_pretty(&objects_json).unwrap_or_default() + "\n",
-        )
-        .map_err(|e| write_err(&p, e))?;
-        publish(&tmp, &args.out)?;
-        Ok(rows)
-    })();
-    let rows = match result {
+    let written = Rendered {
+        scene: &scene,
+        cam,
+        camera: &camera,
+        frame: &frame,
+        crops: &crops,
+        setup: &setup,
+    };
+    let rows = match write_outputs(args, &tmp, &written) {
         Ok(rows) => rows,
         Err(e) => {
             let _ = std::fs::remove_dir_all(&tmp);
@@ -240,6 +164,144 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
         }
     };
     let total_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let text = summary_text(args, &frame, cam, &rows, render_ms, total_ms);
+    Ok(Outcome::ok(
+        json!({
+            "out": args.out.display().to_string(),
+            "objects": rows,
+            "width": frame.width,
+            "height": frame.height,
+            "ms": render_ms,
+            "total_ms": total_ms,
+            "adapter": render::adapter_summary(renderer.adapter_info()),
+        }),
+        text,
+    ))
+}
+
+/// The camera `--camera` names, else the scene's first.
+fn pick_camera<'a>(
+    args: &RenderArgs,
+    scene: &'a scene::Scene,
+) -> Result<&'a scene::Camera, CliError> {
+    Ok(match &args.camera {
+        Some(name) => scene.camera(name).ok_or_else(|| {
+            let names: Vec<&str> = scene.cameras.iter().map(|c| c.name.as_str()).collect();
+            CliError::user(anyhow!(
+                "{}: --camera {name:?}: no such camera (expected one of {names:?})",
+                args.scene.display()
+            ))
+        })?,
+        None => scene.cameras.first().ok_or_else(|| {
+            CliError::user(anyhow!("{}: the scene has no camera", args.scene.display()))
+        })?,
+    })
+}
+
+/// What one render produced, for the files written from it.
+struct Rendered<'a> {
+    scene: &'a scene::Scene,
+    cam: &'a scene::Camera,
+    camera: &'a render::Camera,
+    frame: &'a render::Frame,
+    crops: &'a [render::Crop],
+    setup: &'a SceneSetup,
+}
+
+/// Writes the frame, `camera.json`, the crops and `objects.json` into `tmp`, then puts `tmp`
+/// in place of `--out`. Returns the objects' rows.
+fn write_outputs(args: &RenderArgs, tmp: &Path, r: &Rendered<'_>) -> Result<Vec<Value>, CliError> {
+    let (frame, cam, camera, scene) = (r.frame, r.cam, r.camera, r.scene);
+    std::fs::create_dir_all(tmp.join("crops")).map_err(|e| write_err(tmp, e))?;
+    let p = tmp.join("rgb.png");
+    frame
+        .rgb
+        .save_with_format(&p, image::ImageFormat::Png)
+        .map_err(|e| write_err(&p, e))?;
+    frame
+        .save_depth_png_mm(&tmp.join("depth.png"))
+        .map_err(CliError::internal)?;
+    let p = tmp.join("seg.png");
+    frame
+        .seg_false_colour()
+        .save_with_format(&p, image::ImageFormat::Png)
+        .map_err(|e| write_err(&p, e))?;
+    let mut cam_json = render::camera_json(camera);
+    cam_json["name"] = Value::from(cam.name.clone());
+    cam_json["near_m"] = Value::from(cam.near_m);
+    cam_json["far_m"] = Value::from(cam.far_m);
+    let p = tmp.join("camera.json");
+    std::fs::write(
+        &p,
+        serde_json::to_string_pretty(&cam_json).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| write_err(&p, e))?;
+    let rows = object_rows(tmp, r)?;
+    let objects_json = json!({
+        "scene": scene.source.display().to_string(),
+        "seed": args.seed,
+        "camera": cam.name,
+        "crop_size": args.crop_size,
+        "crop_mode": format!("{:?}", args.crop_mode).to_lowercase(),
+        "reserved_ids": {
+            "background": render::ID_BACKGROUND,
+            "table": render::ID_TABLE,
+            "robot": render::ID_ROBOT,
+            "floor": render::ID_FLOOR,
+        },
+        "objects": rows,
+    });
+    let p = tmp.join("objects.json");
+    std::fs::write(
+        &p,
+        serde_json::to_string_pretty(&objects_json).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| write_err(&p, e))?;
+    publish(tmp, &args.out)?;
+    Ok(rows)
+}
+
+/// One row per object (id, class, pose, visibility, crop file), its crop written into
+/// `tmp/crops/`.
+fn object_rows(tmp: &Path, r: &Rendered<'_>) -> Result<Vec<Value>, CliError> {
+    let (crops, setup) = (r.crops, r.setup);
+    let mut rows = Vec::new();
+    for o in setup.meshes.objects() {
+        let crop = crops.iter().find(|c| c.instance_id == o.instance_id);
+        let pose = setup.world.object_pose(o.world_index);
+        let mut crop_file = Value::Null;
+        if let Some(img) = crop.and_then(|c| c.image.as_ref()) {
+            let rel = format!("crops/{}.png", o.name);
+            let p = tmp.join(&rel);
+            img.save_with_format(&p, image::ImageFormat::Png)
+                .map_err(|e| write_err(&p, e))?;
+            crop_file = Value::from(rel);
+        }
+        rows.push(json!({
+            "id": o.instance_id,
+            "class": o.class_id,
+            "instance": o.name,
+            "seg_color": render::id_colour(o.instance_id),
+            "pose": pose.as_ref().map(render::pose_json),
+            "visible_px": crop.map_or(0, |c| c.visible_px),
+            "unoccluded_px": crop.map_or(0, |c| c.unoccluded_px),
+            "occluded_fraction": crop.map_or(1.0, |c| c.occluded_fraction),
+            "flagged": crop.is_none_or(|c| c.flagged_low_visibility),
+            "crop": crop_file,
+        }));
+    }
+    Ok(rows)
+}
+
+/// The human output: the frame and one line per object.
+fn summary_text(
+    args: &RenderArgs,
+    frame: &render::Frame,
+    cam: &scene::Camera,
+    rows: &[Value],
+    render_ms: f64,
+    total_ms: f64,
+) -> String {
     let mut text = format!(
         "{}: {}x{} from camera {} (seed {}) in {:.0} ms render, {:.0} ms total\n",
         args.out.display(),
@@ -250,7 +312,7 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
         render_ms,
         total_ms
     );
-    for r in &rows {
+    for r in rows {
         text.push_str(&format!(
             "  id {:>3}  {:<24} visible {:>6} px  occluded {:>4.0}%{}\n",
             r["id"],
@@ -264,18 +326,7 @@ pub fn run(args: &RenderArgs) -> Result<Outcome, CliError> {
             }
         ));
     }
-    Ok(Outcome::ok(
-        json!({
-            "out": args.out.display().to_string(),
-            "objects": rows,
-            "width": frame.width,
-            "height": frame.height,
-            "ms": render_ms,
-            "total_ms": total_ms,
-            "adapter": render::adapter_summary(renderer.adapter_info()),
-        }),
-        text,
-    ))
+    text
 }
 
 /// Runs `gallery`: every class (the real scan where `scan_dirs` have it) in one sheet.
