@@ -103,135 +103,9 @@ impl SceneMeshes {
         placed: &[PlacedObject],
         world: &World,
     ) -> Result<Self, RenderError> {
-        let mut fixed = Vec::new();
-        // Floor: a thin slab whose top is z = 0.
-        let floor = renderer.upload_mesh(&box_mesh(
-            [2.0 * FLOOR_HALF_M, 2.0 * FLOOR_HALF_M, 0.02],
-            FLOOR_RGBA,
-        ))?;
-        fixed.push(DrawItem::new(
-            floor,
-            Isometry3::translation(0.0, 0.0, -0.01),
-            ID_FLOOR,
-        ));
-        // Table: the top slab and four legs down to the floor.
-        let t = &scene.table;
-        let c = t.color.linear_f32();
-        let rgba = [c[0], c[1], c[2], 1.0];
-        let top = renderer.upload_mesh(&box_mesh(
-            [
-                t.size_xy_m[0] as f32,
-                t.size_xy_m[1] as f32,
-                t.thickness_m as f32,
-            ],
-            rgba,
-        ))?;
-        let [cx, cy] = t.center_xy_m;
-        fixed.push(DrawItem::new(
-            top,
-            Isometry3::translation(cx, cy, t.top_height_m - 0.5 * t.thickness_m),
-            ID_TABLE,
-        ));
-        let leg_h = t.top_height_m - t.thickness_m;
-        if leg_h > 1e-3 {
-            let leg = renderer.upload_mesh(&box_mesh(
-                [LEG_SIDE_M as f32, LEG_SIDE_M as f32, leg_h as f32],
-                rgba.map(|v| v * 0.8),
-            ))?;
-            let dx = 0.5 * t.size_xy_m[0] - LEG_INSET_M - 0.5 * LEG_SIDE_M;
-            let dy = 0.5 * t.size_xy_m[1] - LEG_INSET_M - 0.5 * LEG_SIDE_M;
-            if dx > 0.0 && dy > 0.0 {
-                for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                    fixed.push(DrawItem::new(
-                        leg,
-                        Isometry3::translation(cx + sx * dx, cy + sy * dy, 0.5 * leg_h),
-                        ID_TABLE,
-                    ));
-                }
-            }
-        }
-
-        let mut robot_visuals = Vec::new();
-        let mut missing_links = Vec::new();
-        let mut file_meshes: BTreeMap<(PathBuf, [u64; 3]), Vec<MeshId>> = BTreeMap::new();
-        for link in &robot.links {
-            if link.visuals.is_empty() {
-                continue;
-            }
-            if world.link_pose(&link.name).is_none() {
-                missing_links.push(link.name.clone());
-                continue;
-            }
-            for shape in &link.visuals {
-                let rgba = shape.color_rgba.unwrap_or(DEFAULT_ROBOT_RGBA);
-                let meshes: Vec<MeshId> = match &shape.geometry {
-                    Geometry::Box { size_m } => {
-                        let s: Vector3<f32> = size_m.cast();
-                        vec![renderer.upload_mesh(&box_mesh([s.x, s.y, s.z], rgba))?]
-                    }
-                    Geometry::Cylinder { radius_m, length_m } => vec![renderer.upload_mesh(
-                        &cylinder_mesh(*radius_m as f32, *length_m as f32, LINK_SEGMENTS, rgba),
-                    )?],
-                    Geometry::Capsule { radius_m, length_m } => vec![renderer.upload_mesh(
-                        &capsule_mesh(*radius_m as f32, *length_m as f32, LINK_SEGMENTS, rgba),
-                    )?],
-                    Geometry::Sphere { radius_m } => vec![renderer.upload_mesh(&sphere_mesh(
-                        *radius_m as f32,
-                        LINK_SEGMENTS,
-                        rgba,
-                    ))?],
-                    Geometry::Mesh { path, scale } => {
-                        let key = (path.clone(), [scale.x, scale.y, scale.z].map(f64::to_bits));
-                        if let Some(ids) = file_meshes.get(&key) {
-                            ids.clone()
-                        } else {
-                            let loaded = assets::load_mesh_file(path)
-                                .map_err(|e| setup_err(path.display(), e))?;
-                            let s: Vector3<f32> = scale.cast();
-                            let mut ids = Vec::new();
-                            for mut m in loaded {
-                                m.transform(&Matrix4::new_nonuniform_scaling(&s));
-                                // STL has no material; OBJ meshes keep theirs unless the
-                                // URDF gives a colour and the mesh has no texture.
-                                if m.material.texture.is_none() && shape.color_rgba.is_some() {
-                                    m.material.base_color_linear = rgba;
-                                }
-                                if m.indices.is_empty() {
-                                    continue;
-                                }
-                                ids.push(renderer.upload_mesh(&m)?);
-                            }
-                            file_meshes.insert(key, ids.clone());
-                            ids
-                        }
-                    }
-                };
-                for mesh in meshes {
-                    robot_visuals.push(RobotVisual {
-                        link: link.name.clone(),
-                        link_from_shape: shape.link_from_shape,
-                        mesh,
-                    });
-                }
-            }
-        }
-
-        let mut objects = Vec::with_capacity(placed.len());
-        for (k, p) in placed.iter().enumerate() {
-            let mut ids = Vec::with_capacity(p.instance.visual.len());
-            for m in &p.instance.visual {
-                ids.push(renderer.upload_mesh(m)?);
-            }
-            objects.push((
-                SceneObject {
-                    instance_id: FIRST_OBJECT_ID + k as u32,
-                    class_id: p.class_id.clone(),
-                    name: p.name.clone(),
-                    world_index: p.index,
-                },
-                ids,
-            ));
-        }
+        let fixed = upload_fixed(renderer, scene)?;
+        let (robot_visuals, missing_links) = upload_robot(renderer, robot, world)?;
+        let objects = upload_objects(renderer, placed)?;
         Ok(Self {
             robot: robot_visuals,
             fixed,
@@ -275,6 +149,171 @@ impl SceneMeshes {
             lighting: self.lighting,
         }
     }
+}
+
+/// Uploads the floor and the table (top slab and four legs) and returns their draw items.
+fn upload_fixed(renderer: &mut Renderer, scene: &Scene) -> Result<Vec<DrawItem>, RenderError> {
+    let mut fixed = Vec::new();
+    // Floor: a thin slab whose top is z = 0.
+    let floor = renderer.upload_mesh(&box_mesh(
+        [2.0 * FLOOR_HALF_M, 2.0 * FLOOR_HALF_M, 0.02],
+        FLOOR_RGBA,
+    ))?;
+    fixed.push(DrawItem::new(
+        floor,
+        Isometry3::translation(0.0, 0.0, -0.01),
+        ID_FLOOR,
+    ));
+    // Table: the top slab and four legs down to the floor.
+    let t = &scene.table;
+    let c = t.color.linear_f32();
+    let rgba = [c[0], c[1], c[2], 1.0];
+    let top = renderer.upload_mesh(&box_mesh(
+        [
+            t.size_xy_m[0] as f32,
+            t.size_xy_m[1] as f32,
+            t.thickness_m as f32,
+        ],
+        rgba,
+    ))?;
+    let [cx, cy] = t.center_xy_m;
+    fixed.push(DrawItem::new(
+        top,
+        Isometry3::translation(cx, cy, t.top_height_m - 0.5 * t.thickness_m),
+        ID_TABLE,
+    ));
+    let leg_h = t.top_height_m - t.thickness_m;
+    if leg_h > 1e-3 {
+        let leg = renderer.upload_mesh(&box_mesh(
+            [LEG_SIDE_M as f32, LEG_SIDE_M as f32, leg_h as f32],
+            rgba.map(|v| v * 0.8),
+        ))?;
+        let dx = 0.5 * t.size_xy_m[0] - LEG_INSET_M - 0.5 * LEG_SIDE_M;
+        let dy = 0.5 * t.size_xy_m[1] - LEG_INSET_M - 0.5 * LEG_SIDE_M;
+        if dx > 0.0 && dy > 0.0 {
+            for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                fixed.push(DrawItem::new(
+                    leg,
+                    Isometry3::translation(cx + sx * dx, cy + sy * dy, 0.5 * leg_h),
+                    ID_TABLE,
+                ));
+            }
+        }
+    }
+    Ok(fixed)
+}
+
+/// Uploads the visuals of the robot's links that the world has (mesh files once per file
+/// and scale); returns them and the links the world lacks.
+fn upload_robot(
+    renderer: &mut Renderer,
+    robot: &RobotModel,
+    world: &World,
+) -> Result<(Vec<RobotVisual>, Vec<String>), RenderError> {
+    let mut robot_visuals = Vec::new();
+    let mut missing_links = Vec::new();
+    let mut file_meshes: BTreeMap<(PathBuf, [u64; 3]), Vec<MeshId>> = BTreeMap::new();
+    for link in &robot.links {
+        if link.visuals.is_empty() {
+            continue;
+        }
+        if world.link_pose(&link.name).is_none() {
+            missing_links.push(link.name.clone());
+            continue;
+        }
+        for shape in &link.visuals {
+            let meshes = upload_shape(renderer, shape, &mut file_meshes)?;
+            for mesh in meshes {
+                robot_visuals.push(RobotVisual {
+                    link: link.name.clone(),
+                    link_from_shape: shape.link_from_shape,
+                    mesh,
+                });
+            }
+        }
+    }
+    Ok((robot_visuals, missing_links))
+}
+
+/// Uploads one visual shape of a robot link: a primitive as a mesh, a mesh file with its
+/// scale baked in (the URDF colour on meshes without their own texture), reusing
+/// `file_meshes` for a file and scale already uploaded.
+fn upload_shape(
+    renderer: &mut Renderer,
+    shape: &assets::Shape,
+    file_meshes: &mut BTreeMap<(PathBuf, [u64; 3]), Vec<MeshId>>,
+) -> Result<Vec<MeshId>, RenderError> {
+    let rgba = shape.color_rgba.unwrap_or(DEFAULT_ROBOT_RGBA);
+    Ok(match &shape.geometry {
+        Geometry::Box { size_m } => {
+            let s: Vector3<f32> = size_m.cast();
+            vec![renderer.upload_mesh(&box_mesh([s.x, s.y, s.z], rgba))?]
+        }
+        Geometry::Cylinder { radius_m, length_m } => vec![renderer.upload_mesh(&cylinder_mesh(
+            *radius_m as f32,
+            *length_m as f32,
+            LINK_SEGMENTS,
+            rgba,
+        ))?],
+        Geometry::Capsule { radius_m, length_m } => vec![renderer.upload_mesh(&capsule_mesh(
+            *radius_m as f32,
+            *length_m as f32,
+            LINK_SEGMENTS,
+            rgba,
+        ))?],
+        Geometry::Sphere { radius_m } => {
+            vec![renderer.upload_mesh(&sphere_mesh(*radius_m as f32, LINK_SEGMENTS, rgba))?]
+        }
+        Geometry::Mesh { path, scale } => {
+            let key = (path.clone(), [scale.x, scale.y, scale.z].map(f64::to_bits));
+            if let Some(ids) = file_meshes.get(&key) {
+                ids.clone()
+            } else {
+                let loaded =
+                    assets::load_mesh_file(path).map_err(|e| setup_err(path.display(), e))?;
+                let s: Vector3<f32> = scale.cast();
+                let mut ids = Vec::new();
+                for mut m in loaded {
+                    m.transform(&Matrix4::new_nonuniform_scaling(&s));
+                    // STL has no material; OBJ meshes keep theirs unless the
+                    // URDF gives a colour and the mesh has no texture.
+                    if m.material.texture.is_none() && shape.color_rgba.is_some() {
+                        m.material.base_color_linear = rgba;
+                    }
+                    if m.indices.is_empty() {
+                        continue;
+                    }
+                    ids.push(renderer.upload_mesh(&m)?);
+                }
+                file_meshes.insert(key, ids.clone());
+                ids
+            }
+        }
+    })
+}
+
+/// Uploads every placed object's visual meshes; ids follow placement order.
+fn upload_objects(
+    renderer: &mut Renderer,
+    placed: &[PlacedObject],
+) -> Result<Vec<(SceneObject, Vec<MeshId>)>, RenderError> {
+    let mut objects = Vec::with_capacity(placed.len());
+    for (k, p) in placed.iter().enumerate() {
+        let mut ids = Vec::with_capacity(p.instance.visual.len());
+        for m in &p.instance.visual {
+            ids.push(renderer.upload_mesh(m)?);
+        }
+        objects.push((
+            SceneObject {
+                instance_id: FIRST_OBJECT_ID + k as u32,
+                class_id: p.class_id.clone(),
+                name: p.name.clone(),
+                world_index: p.index,
+            },
+            ids,
+        ));
+    }
+    Ok(objects)
 }
 
 /// A scene made ready to render: its settled world, its placed objects and their meshes on
