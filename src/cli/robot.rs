@@ -1,7 +1,7 @@
 //! `handme robot [URDF]`: links, joints, limits and the flange/tool pose at home.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 use serde_json::{Value, json};
@@ -26,17 +26,7 @@ fn pose_json(p: &Isometry3<f64>) -> Value {
 
 /// Runs `robot`. `home_from` optionally names a scene whose `home_joints_rad` define home.
 pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome, CliError> {
-    let (urdf, home) = match &home_from {
-        Some(scene_path) => {
-            let s = scene::load_scene(scene_path).map_err(CliError::user)?;
-            let urdf = urdf.unwrap_or_else(|| s.robot_urdf.clone());
-            (urdf, Some(s.robot.home_joints_rad.clone()))
-        }
-        None => match urdf {
-            Some(u) => (u, None),
-            None => (bundled_robot()?, None),
-        },
-    };
+    let (urdf, home) = robot_and_home(urdf, home_from.as_deref())?;
     let bundled = bundled_robot().is_ok_and(|b| b == urdf);
     let model = assets::load_robot(&urdf, &PackagePath::from_env()).map_err(|e| {
         // The bundled robot failing to load is handme's fault, not the user's.
@@ -65,7 +55,50 @@ pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome,
         .collect();
     let poses = model.link_poses(&by_name).map_err(CliError::user)?;
 
-    let links: Vec<Value> = model
+    let links = links_json(&model);
+    let joints = joints_json(&model);
+    let mut frames = serde_json::Map::new();
+    for name in [assets::FLANGE_LINK, assets::TCP_LINK, chain.tip_link()] {
+        if let Some(p) = poses.get(name) {
+            frames.insert(name.to_string(), pose_json(p));
+        }
+    }
+    let json = json!({
+        "urdf": urdf.display().to_string(),
+        "name": model.name,
+        "links": links,
+        "joints": joints,
+        "arm": { "base": chain.base_link(), "tip": chain.tip_link(), "joints": chain.joint_names(), "home_rad": q },
+        "total_mass_kg": model.total_mass_kg(),
+        "poses_at_home": frames,
+    });
+
+    let text = robot_text(&model, &urdf, &poses);
+    Ok(Outcome::ok(json, text))
+}
+
+/// The URDF (`urdf`, else the scene's robot when `home_from` names a scene, else the
+/// bundled one) and the scene's home joint angles, if a scene is given.
+fn robot_and_home(
+    urdf: Option<PathBuf>,
+    home_from: Option<&Path>,
+) -> Result<(PathBuf, Option<Vec<f64>>), CliError> {
+    Ok(match home_from {
+        Some(scene_path) => {
+            let s = scene::load_scene(scene_path).map_err(CliError::user)?;
+            let urdf = urdf.unwrap_or_else(|| s.robot_urdf.clone());
+            (urdf, Some(s.robot.home_joints_rad.clone()))
+        }
+        None => match urdf {
+            Some(u) => (u, None),
+            None => (bundled_robot()?, None),
+        },
+    })
+}
+
+/// One row per link: name, mass, visual and collision counts.
+fn links_json(model: &assets::RobotModel) -> Vec<Value> {
+    model
         .links
         .iter()
         .map(|l| {
@@ -76,8 +109,12 @@ pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome,
                 "collisions": l.collisions.len(),
             })
         })
-        .collect();
-    let joints: Vec<Value> = model
+        .collect()
+}
+
+/// One row per joint: name, type, parent and child, limits, mimic.
+fn joints_json(model: &assets::RobotModel) -> Vec<Value> {
+    model
         .joints
         .iter()
         .map(|j| {
@@ -99,23 +136,16 @@ pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome,
                 "mimic": j.mimic.as_ref().map(|m| m.joint.clone()),
             })
         })
-        .collect();
-    let mut frames = serde_json::Map::new();
-    for name in [assets::FLANGE_LINK, assets::TCP_LINK, chain.tip_link()] {
-        if let Some(p) = poses.get(name) {
-            frames.insert(name.to_string(), pose_json(p));
-        }
-    }
-    let json = json!({
-        "urdf": urdf.display().to_string(),
-        "name": model.name,
-        "links": links,
-        "joints": joints,
-        "arm": { "base": chain.base_link(), "tip": chain.tip_link(), "joints": chain.joint_names(), "home_rad": q },
-        "total_mass_kg": model.total_mass_kg(),
-        "poses_at_home": frames,
-    });
+        .collect()
+}
 
+/// The human output: the robot, its movable joints' limits and the flange and tool poses
+/// at home.
+fn robot_text(
+    model: &assets::RobotModel,
+    urdf: &Path,
+    poses: &BTreeMap<String, Isometry3<f64>>,
+) -> String {
     let mut text = format!(
         "{} ({}): {} links, {} joints, {:.2} kg\n",
         model.name,
@@ -159,5 +189,5 @@ pub fn run(urdf: Option<PathBuf>, home_from: Option<PathBuf>) -> Result<Outcome,
             ));
         }
     }
-    Ok(Outcome::ok(json, text))
+    text
 }
