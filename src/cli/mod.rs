@@ -399,6 +399,9 @@ fn lod_error_m(mm: f64) -> Result<f32, CliError> {
     Ok((mm * 1e-3) as f32)
 }
 
+/// Runs the parsed command line: one match arm per subcommand, each handing its flags to
+/// that command's module. Over 120 lines because the command list is long (the `bench` arm
+/// alone copies 18 flags), not because it does several steps: left whole (issue 21).
 fn run(cli: Cli) -> Result<Outcome, CliError> {
     let lod_error_m = lod_error_m(cli.lod_error_mm)?;
     let scans = ScanChoice {

@@ -21,8 +21,8 @@ use super::crops::{CachedCrops, CropError, CropSource, fnv1a};
 use super::data::sub_seed;
 use crate::assets::{Mesh, ObjectLibrary, YcbEntry, load_ycb};
 use crate::render::{
-    BatchConfig, BatchView, Camera, CropConfig, CropMode, DrawItem, FIRST_OBJECT_ID, ID_TABLE,
-    Intrinsics, Lighting, MeshId, RenderConfig, Renderer, box_mesh, crops_from_frame,
+    BatchConfig, BatchView, Camera, CropConfig, CropMode, DrawItem, FIRST_OBJECT_ID, Frame,
+    ID_TABLE, Intrinsics, Lighting, MeshId, RenderConfig, Renderer, box_mesh, crops_from_frame,
 };
 
 /// Version of the crop rendering (renderer settings, view sampling, cutting). Part of every
@@ -171,77 +171,12 @@ impl CropRenderer {
         let Some(renderer) = slot.as_mut() else {
             return Err("no renderer".into());
         };
-        let s = &self.settings;
-        let tile = s.tile_px;
+        let tile = self.settings.tile_px;
         let fov = 40f64.to_radians();
         let intr = Intrinsics::from_vertical_fov(fov, tile, tile);
         let mut views = Vec::with_capacity(subjects.len());
         for (k, subject) in subjects.iter().enumerate() {
-            let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, 1 + k as u64));
-            let (lo, hi) = aabb(&subject.meshes).ok_or("an object with no triangles")?;
-            let centre = (lo + hi) * 0.5;
-            let radius = ((hi - lo).norm() * 0.5).max(1e-3);
-            let fill = radius / (0.5 * fov).sin();
-            let az = rng.random_range(0.0..2.0 * PI);
-            let el = range(&mut rng, s.elevation_deg).to_radians();
-            let dist = fill * range(&mut rng, s.distance_factor);
-            let eye = Point3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()) * dist;
-            let camera =
-                Camera::look_at(intr, eye, Point3::origin(), Vector3::z()).ok_or_else(|| {
-                    format!("camera elevation {el} rad: expected strictly between -pi/2 and pi/2")
-                })?;
-            let laz = rng.random_range(0.0..2.0 * PI);
-            let lel = range(&mut rng, s.light_elevation_deg).to_radians();
-            let gain = range(&mut rng, s.light_intensity) as f32;
-            let lighting = Lighting::key_at(laz, lel, gain);
-            let pose =
-                Isometry3::from_parts(Translation3::from(-centre), UnitQuaternion::identity());
-            let mut items = Vec::with_capacity(subject.meshes.len());
-            for m in &subject.meshes {
-                let id: MeshId = renderer.upload_mesh(m)?;
-                self.uploaded.set(self.uploaded.get() + 1);
-                items.push(DrawItem::new(id, pose, FIRST_OBJECT_ID));
-            }
-            if s.surface {
-                let slab = match self.surface_mesh.get() {
-                    Some(id) => id,
-                    None => {
-                        let id = renderer.upload_mesh(&box_mesh(
-                            [SURFACE_SIDE, SURFACE_SIDE, SURFACE_THICKNESS],
-                            [1.0; 4],
-                        ))?;
-                        self.surface_mesh.set(Some(id));
-                        id
-                    }
-                };
-                // Its own stream, so that the view and light draws above stay as they were.
-                let mut tone = ChaCha8Rng::seed_from_u64(sub_seed(seed, 0x5afe + k as u64));
-                let r = tone.random_range(0.12..0.6f32);
-                let colour = [
-                    r,
-                    r * tone.random_range(0.7..1.0f32),
-                    r * tone.random_range(0.5..1.0f32),
-                    1.0,
-                ];
-                let top_z = lo.z - centre.z;
-                let mut item = DrawItem::new(
-                    slab,
-                    Isometry3::translation(
-                        0.0,
-                        0.0,
-                        top_z - 0.5 * f64::from(SURFACE_THICKNESS) * radius,
-                    ),
-                    ID_TABLE,
-                );
-                item.scale = radius;
-                item.color_override_linear = Some(colour);
-                items.push(item);
-            }
-            views.push(BatchView {
-                camera,
-                items,
-                lighting,
-            });
+            views.push(self.view(renderer, subject, k, seed, intr, fov)?);
         }
         let out = renderer.render_batch(
             &views,
@@ -251,6 +186,104 @@ impl CropRenderer {
             },
         )?;
         self.renders.set(self.renders.get() + 1);
+        self.crops_of(&out.tiles)
+    }
+
+    /// The view of subject `k` of a batch: its seeded camera and light, its meshes uploaded
+    /// and centred, and the surface under it when the settings ask for one.
+    fn view(
+        &self,
+        renderer: &mut Renderer,
+        subject: &Subject,
+        k: usize,
+        seed: u64,
+        intr: Intrinsics,
+        fov: f64,
+    ) -> Result<BatchView, CropError> {
+        let s = &self.settings;
+        let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, 1 + k as u64));
+        let (lo, hi) = aabb(&subject.meshes).ok_or("an object with no triangles")?;
+        let centre = (lo + hi) * 0.5;
+        let radius = ((hi - lo).norm() * 0.5).max(1e-3);
+        let fill = radius / (0.5 * fov).sin();
+        let az = rng.random_range(0.0..2.0 * PI);
+        let el = range(&mut rng, s.elevation_deg).to_radians();
+        let dist = fill * range(&mut rng, s.distance_factor);
+        let eye = Point3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()) * dist;
+        let camera =
+            Camera::look_at(intr, eye, Point3::origin(), Vector3::z()).ok_or_else(|| {
+                format!("camera elevation {el} rad: expected strictly between -pi/2 and pi/2")
+            })?;
+        let laz = rng.random_range(0.0..2.0 * PI);
+        let lel = range(&mut rng, s.light_elevation_deg).to_radians();
+        let gain = range(&mut rng, s.light_intensity) as f32;
+        let lighting = Lighting::key_at(laz, lel, gain);
+        let pose = Isometry3::from_parts(Translation3::from(-centre), UnitQuaternion::identity());
+        let mut items = Vec::with_capacity(subject.meshes.len());
+        for m in &subject.meshes {
+            let id: MeshId = renderer.upload_mesh(m)?;
+            self.uploaded.set(self.uploaded.get() + 1);
+            items.push(DrawItem::new(id, pose, FIRST_OBJECT_ID));
+        }
+        if s.surface {
+            let top_z = lo.z - centre.z;
+            items.push(self.surface_item(renderer, seed, k, top_z, radius)?);
+        }
+        Ok(BatchView {
+            camera,
+            items,
+            lighting,
+        })
+    }
+
+    /// The surface under subject `k`: one shared slab (uploaded once per renderer) scaled to
+    /// the object, its top at `top_z`, in a colour from its own seeded stream.
+    fn surface_item(
+        &self,
+        renderer: &mut Renderer,
+        seed: u64,
+        k: usize,
+        top_z: f64,
+        radius: f64,
+    ) -> Result<DrawItem, CropError> {
+        let slab = match self.surface_mesh.get() {
+            Some(id) => id,
+            None => {
+                let id = renderer.upload_mesh(&box_mesh(
+                    [SURFACE_SIDE, SURFACE_SIDE, SURFACE_THICKNESS],
+                    [1.0; 4],
+                ))?;
+                self.surface_mesh.set(Some(id));
+                id
+            }
+        };
+        // Its own stream, so that the view and light draws above stay as they were.
+        let mut tone = ChaCha8Rng::seed_from_u64(sub_seed(seed, 0x5afe + k as u64));
+        let r = tone.random_range(0.12..0.6f32);
+        let colour = [
+            r,
+            r * tone.random_range(0.7..1.0f32),
+            r * tone.random_range(0.5..1.0f32),
+            1.0,
+        ];
+        let mut item = DrawItem::new(
+            slab,
+            Isometry3::translation(
+                0.0,
+                0.0,
+                top_z - 0.5 * f64::from(SURFACE_THICKNESS) * radius,
+            ),
+            ID_TABLE,
+        );
+        item.scale = radius;
+        item.color_override_linear = Some(colour);
+        Ok(item)
+    }
+
+    /// The crop of each tile of a batch (the whole tile, resized, when the object covers no
+    /// pixel).
+    fn crops_of(&self, tiles: &[Frame]) -> Result<Vec<RgbImage>, CropError> {
+        let s = &self.settings;
         let crop_config = CropConfig {
             size_px: self.size_px,
             margin_fraction: s.margin_fraction,
@@ -261,7 +294,7 @@ impl CropRenderer {
             ..CropConfig::default()
         };
         let none = BTreeMap::new();
-        out.tiles
+        tiles
             .iter()
             .map(|frame| {
                 let crops = crops_from_frame(frame, &none, &crop_config)?;
