@@ -244,16 +244,26 @@ fn trajectory_respects_limits_and_ends() {
     let _ = Path::new("");
 }
 
-/// The gripper geometry grasp synthesis assumes is the bundled URDF's: pads flush with the
-/// fingertips (so thin objects on the table are pinched by the pads), stroke, finger sizes and
-/// the palm face, all in the TCP frame with the fingers closed.
+/// The gripper geometry grasp synthesis plans with (the robot profile's) is its URDF's: pads
+/// flush with the fingertips (so thin objects on the table are pinched by the pads), stroke,
+/// finger sizes and the palm face, all in the TCP frame with the fingers closed; for both
+/// bundled robots, and the bundled one's is the defaults.
 #[test]
 fn synthesis_gripper_matches_the_urdf() {
-    use handme::assets::Geometry;
     use handme::grasp::GripperGeometry;
+    for name in ["iiwa14_gripper", "iiwa14_gripper140"] {
+        let urdf = root().join(format!("robots/{name}.urdf"));
+        let model = load_robot(&urdf, &PackagePath::new()).unwrap_or_else(|e| panic!("{e}"));
+        let profile = handme::assets::load_profile(&urdf).unwrap_or_else(|e| panic!("{e}"));
+        gripper_matches(&model, &profile.gripper);
+    }
+    let bundled = handme::assets::load_profile(&root().join("robots/iiwa14_gripper.urdf"));
+    assert_eq!(bundled.unwrap().gripper, GripperGeometry::default());
+}
+
+fn gripper_matches(model: &RobotModel, g: &handme::grasp::GripperGeometry) {
+    use handme::assets::Geometry;
     use std::collections::BTreeMap;
-    let model = robot();
-    let g = GripperGeometry::default();
     let poses = model
         .link_poses(&BTreeMap::new())
         .unwrap_or_else(|e| panic!("{e}"));
@@ -305,6 +315,12 @@ fn synthesis_gripper_matches_the_urdf() {
         (palm_face - g.palm_z_m).abs() < tol,
         "palm face {palm_face}"
     );
+    let palm_body = boxes("gripper_base").iter().map(|(_, size, _)| *size).fold(
+        nalgebra::Vector3::zeros(),
+        |a, b| if b.y > a.y { b } else { a },
+    );
+    assert!((palm_body.x / 2.0 - g.palm_half_xy_m[0]).abs() < tol);
+    assert!((palm_body.y / 2.0 - g.palm_half_xy_m[1]).abs() < tol);
     let upper = model
         .joint("gripper_finger_left_joint")
         .and_then(|j| j.limit)
@@ -314,7 +330,7 @@ fn synthesis_gripper_matches_the_urdf() {
 }
 
 mod in_world {
-    use handme::assets::ObjectLibrary;
+    use handme::assets::{ObjectLibrary, ScanSource};
     use handme::grasp::{FailureReason, GraspConfig, GraspOutcome, grasp_in_scene};
     use handme::scene::{Placement, Scene, load_scene};
 
@@ -462,7 +478,8 @@ mod in_world {
         ]
         .map(String::from)
         .to_vec();
-        let r = grasp_bench(&lib, 1, 0, &[], &classes, &GraspConfig::default())
+        let no_scans = ScanSource::ycb(&[]);
+        let r = grasp_bench(&lib, 1, 0, &no_scans, &classes, &GraspConfig::default())
             .unwrap_or_else(|e| panic!("{e}"));
         eprintln!(
             "subset: {}/{} median plan {:.1} ms sim/real {:.1} failures {:?}",
@@ -513,15 +530,16 @@ mod in_world {
             &lib,
             1,
             0,
-            &[],
+            &no_scans,
             &["tomato_soup_cam".to_string()],
             &GraspConfig::default(),
         );
         assert!(bad.is_err(), "{:?}", bad.map(|r| r.trials));
     }
 
-    /// A scan that is there but does not load is an error naming it, never a scan quietly
-    /// left out of the report.
+    /// A scan that is there but does not load is an error naming its folder and the file that
+    /// failed, never a scan quietly left out of the report; a scan folder without its OBJ is
+    /// an error naming that folder, not an unknown `ycb:<id>`.
     #[test]
     fn grasp_bench_fails_on_a_broken_scan() {
         use handme::grasp::grasp_bench;
@@ -535,21 +553,27 @@ mod in_world {
             scan.join("textured.obj"),
         )
         .unwrap();
-        let r = grasp_bench(
-            &lib,
-            1,
-            0,
-            std::slice::from_ref(&assets),
-            &["ycb:025_mug".to_string()],
-            &GraspConfig::default(),
-        );
+        let scans = ScanSource::ycb(std::slice::from_ref(&assets));
+        let only_mug = ["ycb:025_mug".to_string()];
+        let run = || grasp_bench(&lib, 1, 0, &scans, &only_mug, &GraspConfig::default());
+        let broken = run().map(|r| r.trials);
+        std::fs::remove_file(scan.join("textured.obj")).unwrap();
+        let missing = run().map(|r| r.trials);
         let _ = std::fs::remove_dir_all(&assets);
-        let Err(err) = r.map(|r| r.trials) else {
+        let Err(err) = broken else {
             panic!("a broken scan is an error, not a report");
         };
         let err = err.to_string();
         assert!(
-            err.contains("025_mug") && err.contains("textured.obj"),
+            err.contains(&scan.display().to_string()) && err.contains("textured.obj"),
+            "{err}"
+        );
+        let Err(err) = missing else {
+            panic!("a scan folder without its OBJ is an error, not a report");
+        };
+        let err = err.to_string();
+        assert!(
+            err.contains(&scan.display().to_string()) && err.contains("no scan"),
             "{err}"
         );
     }

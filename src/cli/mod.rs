@@ -92,7 +92,7 @@ pub fn library_with_scans(
     let only: Option<Vec<String>> =
         scene.map(|s| s.class_ids().into_iter().map(String::from).collect());
     let used = lib
-        .use_scans_from(scan_dirs, only.as_deref())
+        .use_scans_of_source(&handme::assets::ScanSource::ycb(scan_dirs), only.as_deref())
         .map_err(CliError::user)?;
     eprintln!(
         "real scans from {}: {} of {} classes ({})",
@@ -408,6 +408,9 @@ fn lod_error_m(mm: f64) -> Result<f32, CliError> {
     Ok((mm * 1e-3) as f32)
 }
 
+/// Runs the parsed command line: one match arm per subcommand, each handing its flags to
+/// that command's module. Over 120 lines because the command list is long (the `bench` arm
+/// alone copies 18 flags), not because it does several steps: left whole (issue 21).
 fn run(cli: Cli) -> Result<Outcome, CliError> {
     let lod_error_m = lod_error_m(cli.lod_error_mm)?;
     let scans = ScanChoice {
