@@ -82,7 +82,7 @@ pub fn finish(result: Result<Outcome, CliError>, json: bool) -> ExitCode {
                 CliError::User(err) => (1u8, "user", err),
                 CliError::Internal(err) => (2u8, "internal", err),
             };
-            let message = format!("{err:#}");
+            let message = error_message(&err);
             eprintln!("error: {message}");
             if json {
                 let _ = writeln!(
@@ -93,5 +93,44 @@ pub fn finish(result: Result<Outcome, CliError>, json: bool) -> ExitCode {
             }
             ExitCode::from(code)
         }
+    }
+}
+
+/// The error and its causes joined by ": ", leaving out a cause whose text the message
+/// already holds (library errors put their source into their own message, so `{:#}` would
+/// print it twice).
+fn error_message(err: &anyhow::Error) -> String {
+    let mut message = err.to_string();
+    for cause in err.chain().skip(1) {
+        let text = cause.to_string();
+        if !message.contains(&text) {
+            message.push_str(": ");
+            message.push_str(&text);
+        }
+    }
+    message
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_message;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("outer: {source}")]
+    struct Quoting {
+        source: std::io::Error,
+    }
+
+    #[test]
+    fn a_cause_already_in_the_message_is_printed_once() {
+        let io = std::io::Error::other("disk on fire");
+        let err = anyhow::Error::new(Quoting { source: io });
+        assert_eq!(error_message(&err), "outer: disk on fire");
+    }
+
+    #[test]
+    fn a_context_keeps_its_cause() {
+        let err = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(error_message(&err), "outer: inner");
     }
 }
