@@ -1,21 +1,20 @@
-//! One grasp in the physics world: synthesis, IK and planning (timed as `plan_ms`), then
-//! execution by the arm's joint drives (home → pre-grasp by a planned path, straight
+//! One grasp in the physics world: synthesis, IK and planning (timed as `plan_ms`; in
+//! `plan.rs`), then execution by the arm's joint drives (home → pre-grasp by a planned path, straight
 //! approach, close with the force cap, lift, hold) and the outcome.
 
 use std::time::Instant;
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
 
 use crate::assets::{Mesh, RobotModel};
 use crate::sim::{BodyRef, PlacedObject, SimError, World};
 
-use super::collision::{CollisionModel, ObstacleId};
 use super::error::GraspError;
 use super::kinematics::{Arm, IkOptions};
-use super::planner::{PlannerConfig, plan_path};
-use super::surface::sample_collision_surface;
-use super::synthesis::{ApproachKind, GraspCandidate, SynthesisConfig, sample_surface, synthesize};
+use super::plan::{Plan, plan_grasp};
+use super::planner::PlannerConfig;
+use super::synthesis::{ApproachKind, SynthesisConfig};
 use super::trajectory::Trajectory;
 
 /// Why a grasp failed (design.md's reasons that belong to grasping).
@@ -208,15 +207,6 @@ pub struct GraspOutcome {
     pub detail: String,
 }
 
-/// A planned grasp, ready to execute.
-struct Plan {
-    rank: usize,
-    cand: GraspCandidate,
-    transit: Vec<Vec<f64>>,
-    approach: Vec<Vec<f64>>,
-    lift: Vec<Vec<f64>>,
-}
-
 fn lowest_z(world: &World, i: usize) -> f64 {
     let (Some(pose), Some(spec)) = (world.object_pose(i), world.object_spec(i)) else {
         return f64::NAN;
@@ -237,60 +227,6 @@ fn off_table(world: &World, i: usize) -> bool {
     v.z < t.top_height_m - 0.05
         || (v.x - t.center_xy_m[0]).abs() > t.size_xy_m[0] / 2.0
         || (v.y - t.center_xy_m[1]).abs() > t.size_xy_m[1] / 2.0
-}
-
-/// Straight-line TCP poses from `a` to `b` (both included) at most `step_m` apart.
-fn cartesian(a: &Isometry3<f64>, b: &Isometry3<f64>, step_m: f64) -> Vec<Isometry3<f64>> {
-    let d = (b.translation.vector - a.translation.vector).norm();
-    let n = (d / step_m).ceil().max(1.0) as usize;
-    (0..=n)
-        .map(|k| {
-            let t = k as f64 / n as f64;
-            Isometry3::from_parts(
-                Translation3::from(a.translation.vector.lerp(&b.translation.vector, t)),
-                a.rotation.slerp(&b.rotation, t),
-            )
-        })
-        .collect()
-}
-
-/// Follows `poses` by IK seeded from the previous solution (no restarts, so the path stays
-/// continuous); each state must pass `free` and no joint may jump more than 0.25 rad.
-fn follow(
-    arm: &Arm,
-    poses: &[Isometry3<f64>],
-    q0: &[f64],
-    opt: &IkOptions,
-    mut free: impl FnMut(&[f64]) -> bool,
-) -> Result<Option<Vec<Vec<f64>>>, GraspError> {
-    let mut out = vec![q0.to_vec()];
-    let local = IkOptions {
-        restarts: 0,
-        max_iterations: 40,
-        ..opt.clone()
-    };
-    for p in poses.iter().skip(1) {
-        let Some(prev) = out.last() else { break };
-        let Ok(q) = arm.ik(p, prev, &local, &mut free)? else {
-            return Ok(None);
-        };
-        if q.iter().zip(prev).any(|(a, b)| (a - b).abs() > 0.25) {
-            return Ok(None);
-        }
-        out.push(q);
-    }
-    Ok(Some(out))
-}
-
-/// The candidate turned by a half turn about its approach (the same grasp, fingers swapped).
-fn flipped(c: &GraspCandidate) -> GraspCandidate {
-    let mut f = c.clone();
-    f.world_from_tcp = c.world_from_tcp
-        * Isometry3::from_parts(
-            Translation3::identity(),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI),
-        );
-    f
 }
 
 /// The object to grasp.
@@ -599,7 +535,7 @@ fn judge(
 /// mass and r [`GraspConfig::pad_patch_radius_m`] (off the centre of mass the weight also
 /// twists the object in the pads, and the pads' friction torque, about mu N r, must hold
 /// m g d). Not capped; `None` when the object is unknown.
-fn holding_force_n(
+pub(super) fn holding_force_n(
     world: &World,
     target: usize,
     world_from_tcp: &Isometry3<f64>,
@@ -694,151 +630,4 @@ fn run(
         }
     }
     Ok(())
-}
-
-/// Synthesis, IK and planning; `None` (with `out.failure` set) when no candidate works.
-#[allow(clippy::too_many_arguments)]
-fn plan_grasp(
-    world: &World,
-    model: &RobotModel,
-    world_from_base: Isometry3<f64>,
-    target: usize,
-    object: GraspTarget<'_>,
-    cfg: &GraspConfig,
-    seed: u64,
-    out: &mut GraspOutcome,
-) -> Result<Option<Plan>, GraspError> {
-    let profile = world.robot_profile();
-    let arm = Arm::with_profile(model, profile, world_from_base)?;
-    let stroke = profile.gripper.stroke_m;
-    let mut cm = CollisionModel::new(model, &arm, stroke, cfg.transit_margin_m)?;
-    let t = world.table();
-    cm.add_table(t.center_xy_m, t.size_xy_m, t.top_height_m, t.thickness_m);
-    for i in 0..world.num_objects() {
-        if let (Some(spec), Some(pose)) = (world.object_spec(i), world.object_pose(i)) {
-            cm.add_object(i, &spec.pieces, &pose);
-        }
-    }
-    let mut tight = cm.clone();
-    tight.margin_m = cfg.near_margin_m;
-    let tid = ObstacleId::Object(target);
-    let Some(pose) = world.object_pose(target) else {
-        out.failure = Some(FailureReason::NoGraspCandidate);
-        return Ok(None);
-    };
-    let pieces = world
-        .object_spec(target)
-        .map(|s| s.pieces.as_slice())
-        .unwrap_or_default();
-    let points = match object.surface {
-        GraspSurface::Collision if !pieces.is_empty() => {
-            sample_collision_surface(pieces, &pose, cfg.surface_points, seed)
-        }
-        _ => sample_surface(object.visual, &pose, cfg.surface_points, seed),
-    };
-    let base = world_from_base.translation.vector;
-    let synthesis = SynthesisConfig {
-        gripper: profile.gripper.clone(),
-        ..cfg.synthesis.clone()
-    };
-    let cands = synthesize(&points, t.top_height_m, [base.x, base.y], &synthesis);
-    out.candidates = cands.len();
-    if cands.is_empty() {
-        out.failure = Some(FailureReason::NoGraspCandidate);
-        out.detail = "no candidate fits the gripper".into();
-        return Ok(None);
-    }
-    // Candidates the fingers cannot hold (the squeeze they need, weight and lever arm
-    // counted, exceeds the force cap: a heavy pan by the end of its handle) go last, the
-    // least demanding of them first (the one nearest the centre of mass turns least in the
-    // pads); the others keep their order.
-    let need = |c: &GraspCandidate| {
-        holding_force_n(world, target, &c.world_from_tcp, cfg)
-            .filter(|f| *f > cfg.force_cap_n)
-            .unwrap_or(0.0)
-    };
-    let mut cands: Vec<(f64, GraspCandidate)> = cands.into_iter().map(|c| (need(&c), c)).collect();
-    cands.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let cands: Vec<GraspCandidate> = cands.into_iter().map(|(_, c)| c).collect();
-    let q0 = world.joint_positions();
-    let mut any_ik = false;
-    let mut last_detail = String::new();
-    for (rank, c) in cands.iter().take(cfg.max_candidates_tried).enumerate() {
-        for cand in [c.clone(), flipped(c)] {
-            let ik = IkOptions {
-                seed: crate::seed::xor_seed(seed, rank as u64, 8),
-                ..cfg.ik.clone()
-            };
-            let g = cand.world_from_tcp;
-            let back = g * Translation3::new(0.0, 0.0, -cfg.pregrasp_back_m);
-            // Grasp pose: fingers may touch the target, nothing else (tight margin).
-            let Ok(q_g) = arm.ik(&g, &q0, &ik, |q| {
-                matches!(tight.check(&arm, q, &[], Some(tid)), Ok(None))
-            })?
-            else {
-                last_detail = format!("candidate {rank}: no collision-free IK at the grasp");
-                continue;
-            };
-            let Ok(q_pre) = arm.ik(&back, &q_g, &ik, |q| cm.is_free(&arm, q, &[]))? else {
-                last_detail = format!("candidate {rank}: no collision-free IK at the pre-grasp");
-                continue;
-            };
-            let approach_poses = cartesian(&back, &g, cfg.cartesian_step_m);
-            let Some(approach) = follow(&arm, &approach_poses, &q_pre, &ik, |q| {
-                matches!(tight.check(&arm, q, &[], Some(tid)), Ok(None))
-            })?
-            else {
-                last_detail =
-                    format!("candidate {rank}: straight approach blocked or not continuous");
-                continue;
-            };
-            let up = Isometry3::from_parts(
-                Translation3::new(0.0, 0.0, cfg.lift_m),
-                UnitQuaternion::identity(),
-            ) * g;
-            let lift_poses = cartesian(&g, &up, cfg.cartesian_step_m);
-            let q_end = approach.last().cloned().unwrap_or_else(|| q_g.clone());
-            let Some(lift) = follow(&arm, &lift_poses, &q_end, &ik, |q| {
-                matches!(tight.check(&arm, q, &[tid], None), Ok(None))
-            })?
-            else {
-                last_detail = format!("candidate {rank}: lift blocked or not continuous");
-                continue;
-            };
-            any_ik = true;
-            let pcfg = PlannerConfig {
-                seed: crate::seed::xor_seed(seed, rank as u64, 0),
-                ..cfg.planner.clone()
-            };
-            // The start may sit within the transit margin (e.g. home close to the table):
-            // then plan with the tight model.
-            let model_for_start = if cm.is_free(&arm, &q0, &[]) {
-                &cm
-            } else {
-                &tight
-            };
-            let pp = plan_path(&q0, &q_pre, arm.limits(), &pcfg, |q| {
-                model_for_start.is_free(&arm, q, &[])
-            });
-            match pp {
-                Ok(transit) => {
-                    return Ok(Some(Plan {
-                        rank,
-                        cand,
-                        transit,
-                        approach,
-                        lift,
-                    }));
-                }
-                Err(e) => last_detail = format!("candidate {rank}: planner: {e:?}"),
-            }
-        }
-    }
-    out.failure = Some(if any_ik {
-        FailureReason::PlanFailed
-    } else {
-        FailureReason::IkFailed
-    });
-    out.detail = last_detail;
-    Ok(None)
 }

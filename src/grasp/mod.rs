@@ -8,6 +8,7 @@ mod collision;
 mod error;
 mod execute;
 mod kinematics;
+mod plan;
 mod planner;
 mod surface;
 mod synthesis;
