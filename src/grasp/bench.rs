@@ -268,6 +268,17 @@ pub fn grasp_bench(
             &mut excluded,
         )?;
     }
+    Ok(bench_report(per_class, outcomes, excluded, wall))
+}
+
+/// The report of a run: totals and failure counts over the classes (sorted by id), the
+/// median planning time and the simulated-to-execution time ratio; `wall` is its start.
+fn bench_report(
+    mut per_class: Vec<ClassResult>,
+    outcomes: Vec<GraspOutcome>,
+    excluded: Vec<(String, String)>,
+    wall: Instant,
+) -> GraspBenchReport {
     let mut failures = BTreeMap::new();
     for r in &per_class {
         for (k, v) in &r.failures {
@@ -286,7 +297,7 @@ pub fn grasp_bench(
     let sim: f64 = outcomes.iter().map(|o| o.sim_s).sum();
     let exec: f64 = outcomes.iter().map(|o| o.exec_wall_s).sum();
     per_class.sort_by(|a, b| a.class_id.cmp(&b.class_id));
-    Ok(GraspBenchReport {
+    GraspBenchReport {
         trials,
         successes,
         success_rate: successes as f64 / trials.max(1) as f64,
@@ -297,7 +308,7 @@ pub fn grasp_bench(
         sim_to_real: if exec > 0.0 { sim / exec } else { 0.0 },
         wall_s: wall.elapsed().as_secs_f64(),
         outcomes,
-    })
+    }
 }
 
 /// Checks that every id of `classes` names a class of `lib` or a scan of `entries` (as

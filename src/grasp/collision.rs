@@ -7,7 +7,7 @@ use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::math::{Pose, Rotation, Vector};
 use parry3d::shape::SharedShape;
 
-use crate::assets::{Geometry, JointKind, RobotModel};
+use crate::assets::{Geometry, JointKind, Link, RobotModel};
 
 use super::error::GraspError;
 use super::kinematics::Arm;
@@ -138,6 +138,34 @@ fn closer_than(p1: &Pose, s1: &SharedShape, p2: &Pose, s2: &SharedShape, margin:
         .unwrap_or(false)
 }
 
+/// A link's collision primitives in its own frame (meshes skipped).
+fn link_shapes(link: &Link) -> Vec<(Isometry3<f64>, SharedShape)> {
+    link.collisions
+        .iter()
+        .filter_map(|s| shape_of(&s.geometry).map(|(a, sh)| (s.link_from_shape * a, sh)))
+        .collect()
+}
+
+/// Self-collision pairs: links more than two movable joints apart along the tree (two links
+/// on branches, such as the fingers, count as two apart).
+fn self_collision_pairs(links: &[RobotLink]) -> Vec<(usize, usize)> {
+    let mut self_pairs = Vec::new();
+    for a in 0..links.len() {
+        for b in a + 1..links.len() {
+            let (la, lb) = (&links[a], &links[b]);
+            let hops = if la.branch && lb.branch {
+                2
+            } else {
+                la.depth.abs_diff(lb.depth)
+            };
+            if hops > 2 {
+                self_pairs.push((a, b));
+            }
+        }
+    }
+    self_pairs
+}
+
 impl CollisionModel {
     /// The robot's collision primitives (mesh collisions are skipped: the bundled robot has
     /// none) for `arm`, fingers held at `finger_opening_m` between the pads, no obstacles
@@ -166,11 +194,7 @@ impl CollisionModel {
         let mut links = Vec::new();
         for (i, n) in names.iter().enumerate() {
             let Some(link) = model.link(n) else { continue };
-            let shapes: Vec<_> = link
-                .collisions
-                .iter()
-                .filter_map(|s| shape_of(&s.geometry).map(|(a, sh)| (s.link_from_shape * a, sh)))
-                .collect();
+            let shapes = link_shapes(link);
             if !shapes.is_empty() {
                 links.push(RobotLink {
                     name: n.clone(),
@@ -205,13 +229,7 @@ impl CollisionModel {
                     let depth = depth + usize::from(movable);
                     let branch = branch || movable;
                     if let Some(child) = model.link(&j.child) {
-                        let shapes: Vec<_> = child
-                            .collisions
-                            .iter()
-                            .filter_map(|s| {
-                                shape_of(&s.geometry).map(|(a, sh)| (s.link_from_shape * a, sh))
-                            })
-                            .collect();
+                        let shapes = link_shapes(child);
                         if !shapes.is_empty() {
                             links.push(RobotLink {
                                 name: j.child.clone(),
@@ -236,21 +254,7 @@ impl CollisionModel {
                 .map(|(link_from_shape, _)| to_pose(&(l.chain_link_from_link * link_from_shape)))
                 .collect();
         }
-        // Self-collision pairs: more than two movable joints apart along the tree.
-        let mut self_pairs = Vec::new();
-        for a in 0..links.len() {
-            for b in a + 1..links.len() {
-                let (la, lb) = (&links[a], &links[b]);
-                let hops = if la.branch && lb.branch {
-                    2
-                } else {
-                    la.depth.abs_diff(lb.depth)
-                };
-                if hops > 2 {
-                    self_pairs.push((a, b));
-                }
-            }
-        }
+        let self_pairs = self_collision_pairs(&links);
         Ok(CollisionModel {
             links,
             obstacles: Vec::new(),
