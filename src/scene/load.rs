@@ -319,9 +319,27 @@ fn normalize(p: &Path) -> PathBuf {
     p.canonicalize().unwrap_or_else(|_| p.to_path_buf())
 }
 
+/// Converts camera `i` of the file, pushing every problem to `d` (pose, projection, image
+/// size and clipping, in that order); `None` when it cannot be built.
 fn convert_camera(c: RawCamera, i: usize, d: &mut Diags<'_>) -> Option<Camera> {
+    let pose = camera_pose(&c, i, d);
+    let projection = camera_projection(&c, i, d)?;
+    let (near_m, far_m) = camera_image_and_clip(&c, i, d);
+    Some(Camera {
+        name: c.name,
+        pose: pose?,
+        projection,
+        width_px: c.width_px,
+        height_px: c.height_px,
+        near_m,
+        far_m,
+    })
+}
+
+/// The camera's pose: `world_from_camera`, or `position_m` + `look_at_m` (+ `up`).
+fn camera_pose(c: &RawCamera, i: usize, d: &mut Diags<'_>) -> Option<CameraPose> {
     let f = |k: &str| format!("cameras[{i}].{k}");
-    let pose = match (c.world_from_camera, c.position_m, c.look_at_m) {
+    match (c.world_from_camera, c.position_m, c.look_at_m) {
         (Some(m), pos, at) => {
             if pos.is_some() || at.is_some() || c.up.is_some() {
                 d.push(
@@ -372,9 +390,15 @@ fn convert_camera(c: RawCamera, i: usize, d: &mut Diags<'_>) -> Option<Camera> {
             );
             None
         }
-    };
+    }
+}
+
+/// The camera's projection: `fov_y_deg`, or the pinhole `fx_px` + `fy_px` (+ `cx_px`,
+/// `cy_px`).
+fn camera_projection(c: &RawCamera, i: usize, d: &mut Diags<'_>) -> Option<Projection> {
+    let f = |k: &str| format!("cameras[{i}].{k}");
     let pinhole = [c.fx_px, c.fy_px, c.cx_px, c.cy_px];
-    let projection = match (c.fov_y_deg, c.fx_px, c.fy_px) {
+    Some(match (c.fov_y_deg, c.fx_px, c.fy_px) {
         (Some(fov_y_deg), ..) => {
             if pinhole.iter().any(Option::is_some) {
                 d.push(
@@ -425,7 +449,13 @@ fn convert_camera(c: RawCamera, i: usize, d: &mut Diags<'_>) -> Option<Camera> {
             );
             return None;
         }
-    };
+    })
+}
+
+/// Checks the image size and the clipping distances; gives `(near_m, far_m)` with their
+/// defaults.
+fn camera_image_and_clip(c: &RawCamera, i: usize, d: &mut Diags<'_>) -> (f64, f64) {
+    let f = |k: &str| format!("cameras[{i}].{k}");
     for (k, v) in [("width_px", c.width_px), ("height_px", c.height_px)] {
         if !(16..=8192).contains(&v) {
             d.push(
@@ -443,15 +473,7 @@ fn convert_camera(c: RawCamera, i: usize, d: &mut Diags<'_>) -> Option<Camera> {
             format!("{far_m} is not beyond near_m = {near_m}: expected far_m > near_m"),
         );
     }
-    Some(Camera {
-        name: c.name,
-        pose: pose?,
-        projection,
-        width_px: c.width_px,
-        height_px: c.height_px,
-        near_m,
-        far_m,
-    })
+    (near_m, far_m)
 }
 
 /// Checks that a row-major 4x4 is a rigid transform (orthonormal rotation with det +1, last
