@@ -121,128 +121,15 @@ impl ArticulationSpec {
         model: &RobotModel,
         pad_collision: &str,
     ) -> Result<ArticulationSpec, SimError> {
-        let root = model.root_link().ok_or_else(|| {
-            unsupported(
-                model,
-                "links".into(),
-                "no root".into(),
-                "one link that is no joint's child",
-            )
-        })?;
-        // Breadth-first order.
-        let mut order: Vec<&str> = vec![root.name.as_str()];
-        let mut k = 0;
-        while k < order.len() {
-            let name = order[k];
-            for j in model.child_joints(name) {
-                if !order.contains(&j.child.as_str()) {
-                    order.push(j.child.as_str());
-                }
-            }
-            k += 1;
-            if order.len() > model.links.len() {
-                break;
-            }
-        }
+        let order = link_order(model)?;
         let index: BTreeMap<&str, usize> = order.iter().enumerate().map(|(i, n)| (*n, i)).collect();
-
-        let mut links = Vec::with_capacity(order.len());
-        for name in &order {
-            let Some(link) = model.link(name) else {
-                return Err(unsupported(
-                    model,
-                    format!("joints (child `{name}`)"),
-                    name.to_string(),
-                    "a link defined in the URDF",
-                ));
-            };
-            let mut colliders = Vec::new();
-            for (c, col) in link.collisions.iter().enumerate() {
-                let is_pad = col.name.as_deref() == Some(pad_collision);
-                for shape in collider_shapes(model, name, c, &col.geometry)? {
-                    colliders.push(ColliderSpec {
-                        link_from_shape: col.link_from_shape,
-                        shape,
-                        is_pad,
-                    });
-                }
-            }
-            links.push(LinkSpec {
-                name: link.name.clone(),
-                mass_kg: link.inertial.mass_kg,
-                link_from_com: link.inertial.link_from_com,
-                inertia_kg_m2: link.inertial.inertia_kg_m2,
-                colliders,
-            });
-        }
-        let has_pad = |link: &str| {
-            model.link(link).is_some_and(|l| {
-                l.collisions
-                    .iter()
-                    .any(|c| c.name.as_deref() == Some(pad_collision))
-            })
-        };
-
+        let links = link_specs(model, &order, pad_collision)?;
         let mut joints = Vec::with_capacity(order.len().saturating_sub(1));
         for name in order.iter().skip(1) {
             let Some(j) = model.parent_joint(name) else {
                 continue;
             };
-            let field = |s: &str| format!("joints `{}`.{s}", j.name);
-            if let Some(m) = &j.mimic {
-                let leader_is_finger = model.joint(&m.joint).is_some_and(|l| has_pad(&l.child));
-                if !(has_pad(&j.child) && leader_is_finger) {
-                    return Err(unsupported(
-                        model,
-                        field("mimic"),
-                        m.joint.clone(),
-                        "mimic only between the two gripper fingers (links with `pad` collisions)",
-                    ));
-                }
-                if m.multiplier != 1.0 || m.offset != 0.0 {
-                    return Err(unsupported(
-                        model,
-                        field("mimic"),
-                        format!("multiplier {} offset {}", m.multiplier, m.offset),
-                        "multiplier 1 and offset 0 (both fingers open by the same amount)",
-                    ));
-                }
-            }
-            let kind = match j.kind {
-                UrdfJointKind::Fixed => JointKind::Fixed,
-                UrdfJointKind::Revolute | UrdfJointKind::Continuous => JointKind::Revolute,
-                UrdfJointKind::Prismatic => JointKind::Prismatic,
-            };
-            let (lower, upper, velocity_limit, effort_limit) = match (j.kind, j.limit) {
-                (UrdfJointKind::Fixed, _) => (0.0, 0.0, 1.0, 1.0),
-                (UrdfJointKind::Continuous, Some(l)) => (
-                    -CONTINUOUS_LIMIT_RAD,
-                    CONTINUOUS_LIMIT_RAD,
-                    l.velocity,
-                    l.effort,
-                ),
-                (_, Some(l)) => (l.lower, l.upper, l.velocity, l.effort),
-                (_, None) => {
-                    return Err(unsupported(
-                        model,
-                        field("limit"),
-                        "absent".into(),
-                        "a <limit> with velocity and effort (the drive caps)",
-                    ));
-                }
-            };
-            joints.push(JointSpec {
-                name: j.name.clone(),
-                parent_link: index.get(j.parent.as_str()).copied().unwrap_or(0),
-                child_link: index.get(name).copied().unwrap_or(0),
-                kind,
-                parent_from_joint: j.parent_from_joint,
-                axis: j.axis.into_inner(),
-                lower,
-                upper,
-                velocity_limit,
-                effort_limit,
-            });
+            joints.push(joint_spec(model, j, name, &index, pad_collision)?);
         }
         Ok(ArticulationSpec {
             name: model.name.clone(),
@@ -250,6 +137,146 @@ impl ArticulationSpec {
             joints,
         })
     }
+}
+
+/// The robot's link names in breadth-first order from the root (children in file order).
+fn link_order(model: &RobotModel) -> Result<Vec<&str>, SimError> {
+    let root = model.root_link().ok_or_else(|| {
+        unsupported(
+            model,
+            "links".into(),
+            "no root".into(),
+            "one link that is no joint's child",
+        )
+    })?;
+    let mut order: Vec<&str> = vec![root.name.as_str()];
+    let mut k = 0;
+    while k < order.len() {
+        let name = order[k];
+        for j in model.child_joints(name) {
+            if !order.contains(&j.child.as_str()) {
+                order.push(j.child.as_str());
+            }
+        }
+        k += 1;
+        if order.len() > model.links.len() {
+            break;
+        }
+    }
+    Ok(order)
+}
+
+/// The links named in `order`, with their inertials and colliders (those of collision
+/// elements named `pad_collision` are finger pads).
+fn link_specs(
+    model: &RobotModel,
+    order: &[&str],
+    pad_collision: &str,
+) -> Result<Vec<LinkSpec>, SimError> {
+    let mut links = Vec::with_capacity(order.len());
+    for name in order {
+        let Some(link) = model.link(name) else {
+            return Err(unsupported(
+                model,
+                format!("joints (child `{name}`)"),
+                name.to_string(),
+                "a link defined in the URDF",
+            ));
+        };
+        let mut colliders = Vec::new();
+        for (c, col) in link.collisions.iter().enumerate() {
+            let is_pad = col.name.as_deref() == Some(pad_collision);
+            for shape in collider_shapes(model, name, c, &col.geometry)? {
+                colliders.push(ColliderSpec {
+                    link_from_shape: col.link_from_shape,
+                    shape,
+                    is_pad,
+                });
+            }
+        }
+        links.push(LinkSpec {
+            name: link.name.clone(),
+            mass_kg: link.inertial.mass_kg,
+            link_from_com: link.inertial.link_from_com,
+            inertia_kg_m2: link.inertial.inertia_kg_m2,
+            colliders,
+        });
+    }
+    Ok(links)
+}
+
+/// The joint `j` whose child is link `name`, with its limits (a continuous joint's are
+/// ±[`CONTINUOUS_LIMIT_RAD`]); a mimic joint must be one pad finger following the other
+/// with multiplier 1 and offset 0.
+fn joint_spec(
+    model: &RobotModel,
+    j: &assets::Joint,
+    name: &str,
+    index: &BTreeMap<&str, usize>,
+    pad_collision: &str,
+) -> Result<JointSpec, SimError> {
+    let has_pad = |link: &str| {
+        model.link(link).is_some_and(|l| {
+            l.collisions
+                .iter()
+                .any(|c| c.name.as_deref() == Some(pad_collision))
+        })
+    };
+    let field = |s: &str| format!("joints `{}`.{s}", j.name);
+    if let Some(m) = &j.mimic {
+        let leader_is_finger = model.joint(&m.joint).is_some_and(|l| has_pad(&l.child));
+        if !(has_pad(&j.child) && leader_is_finger) {
+            return Err(unsupported(
+                model,
+                field("mimic"),
+                m.joint.clone(),
+                "mimic only between the two gripper fingers (links with `pad` collisions)",
+            ));
+        }
+        if m.multiplier != 1.0 || m.offset != 0.0 {
+            return Err(unsupported(
+                model,
+                field("mimic"),
+                format!("multiplier {} offset {}", m.multiplier, m.offset),
+                "multiplier 1 and offset 0 (both fingers open by the same amount)",
+            ));
+        }
+    }
+    let kind = match j.kind {
+        UrdfJointKind::Fixed => JointKind::Fixed,
+        UrdfJointKind::Revolute | UrdfJointKind::Continuous => JointKind::Revolute,
+        UrdfJointKind::Prismatic => JointKind::Prismatic,
+    };
+    let (lower, upper, velocity_limit, effort_limit) = match (j.kind, j.limit) {
+        (UrdfJointKind::Fixed, _) => (0.0, 0.0, 1.0, 1.0),
+        (UrdfJointKind::Continuous, Some(l)) => (
+            -CONTINUOUS_LIMIT_RAD,
+            CONTINUOUS_LIMIT_RAD,
+            l.velocity,
+            l.effort,
+        ),
+        (_, Some(l)) => (l.lower, l.upper, l.velocity, l.effort),
+        (_, None) => {
+            return Err(unsupported(
+                model,
+                field("limit"),
+                "absent".into(),
+                "a <limit> with velocity and effort (the drive caps)",
+            ));
+        }
+    };
+    Ok(JointSpec {
+        name: j.name.clone(),
+        parent_link: index.get(j.parent.as_str()).copied().unwrap_or(0),
+        child_link: index.get(name).copied().unwrap_or(0),
+        kind,
+        parent_from_joint: j.parent_from_joint,
+        axis: j.axis.into_inner(),
+        lower,
+        upper,
+        velocity_limit,
+        effort_limit,
+    })
 }
 
 impl ObjectSpec {
