@@ -289,26 +289,7 @@ pub(crate) fn part_pieces(shape: &Shape) -> Result<Vec<Vec<[f64; 3]>>, String> {
         Shape::Box {
             size_m,
             corner_radius_m,
-        } => {
-            let h = size_m.map(|s| s / 2.0);
-            if *corner_radius_m > 0.0 {
-                let m = geometry::build_shape(&Shape::Box {
-                    size_m: *size_m,
-                    corner_radius_m: *corner_radius_m,
-                })?;
-                vec![dedup(m.pos)]
-            } else {
-                let mut p = Vec::new();
-                for sx in [-1.0, 1.0] {
-                    for sy in [-1.0, 1.0] {
-                        for sz in [-1.0, 1.0] {
-                            p.push([sx * h[0], sy * h[1], sz * h[2]]);
-                        }
-                    }
-                }
-                vec![p]
-            }
-        }
+        } => vec![box_piece(*size_m, *corner_radius_m)?],
         Shape::Cylinder {
             radius_m, height_m, ..
         } => vec![revolved_points(&cylinder_chain(*radius_m, *height_m))],
@@ -335,83 +316,121 @@ pub(crate) fn part_pieces(shape: &Shape) -> Result<Vec<Vec<[f64; 3]>>, String> {
         Shape::Extrusion {
             outline_m,
             thickness_m,
-        } => {
-            let mut pts = outline_m.clone();
-            if polygon::signed_area(&pts) < 0.0 {
-                pts.reverse();
-            }
-            let tris = polygon::ear_clip(&pts);
-            let z = thickness_m / 2.0;
-            polygon::hertel_mehlhorn(&pts, &tris)
-                .into_iter()
-                .map(|poly| {
-                    poly.iter()
-                        .flat_map(|&i| [[pts[i][0], pts[i][1], -z], [pts[i][0], pts[i][1], z]])
-                        .collect()
-                })
-                .collect()
-        }
+        } => extrusion_pieces(outline_m, *thickness_m),
         Shape::Tube {
             path_m,
             radius_m,
             smooth,
             ..
-        } => {
-            let c = tube_centerline(path_m, *smooth, 3);
-            if c.len() < 2 {
-                return Err("a tube needs at least two path points".into());
-            }
-            let frames = geometry::transport_frames(&c);
-            let ring = |i: usize| -> Vec<[f64; 3]> {
-                let [_, n, b] = frames[i];
-                (0..8)
-                    .map(|j| {
-                        let (s, co) = (TAU * j as f64 / 8.0).sin_cos();
-                        // An octagon with the circle's area.
-                        let r = radius_m * equal_area_factor(8);
-                        [
-                            c[i][0] + r * (co * n[0] + s * b[0]),
-                            c[i][1] + r * (co * n[1] + s * b[1]),
-                            c[i][2] + r * (co * n[2] + s * b[2]),
-                        ]
-                    })
-                    .collect()
-            };
-            (0..c.len() - 1)
-                .map(|i| {
-                    let mut p = ring(i);
-                    p.extend(ring(i + 1));
-                    p
-                })
-                .collect()
-        }
+        } => tube_pieces(path_m, *radius_m, *smooth)?,
         Shape::Torus {
             major_radius_m,
             minor_radius_m,
             arc_deg,
-        } => {
-            let arc = arc_deg.min(360.0).to_radians();
-            let n = ((arc / (TAU / 16.0)).ceil() as usize).max(1);
-            let section = |phi: f64| -> Vec<[f64; 3]> {
-                let (sp, cp) = phi.sin_cos();
-                (0..8)
-                    .map(|j| {
-                        let (sv, cv) = (TAU * j as f64 / 8.0).sin_cos();
-                        let r = minor_radius_m * equal_area_factor(8);
-                        let rr = major_radius_m + r * cv;
-                        [rr * cp, rr * sp, r * sv]
-                    })
-                    .collect()
-            };
-            (0..n)
-                .map(|i| {
-                    let mut p = section(arc * i as f64 / n as f64);
-                    p.extend(section(arc * (i + 1) as f64 / n as f64));
-                    p
-                })
-                .collect()
-        }
+        } => torus_pieces(*major_radius_m, *minor_radius_m, *arc_deg),
     })
+}
+
+/// A box's one piece: its eight corners, or the rounded box's mesh vertices.
+fn box_piece(size_m: [f64; 3], corner_radius_m: f64) -> Result<Vec<[f64; 3]>, String> {
+    let h = size_m.map(|s| s / 2.0);
+    if corner_radius_m > 0.0 {
+        let m = geometry::build_shape(&Shape::Box {
+            size_m,
+            corner_radius_m,
+        })?;
+        Ok(dedup(m.pos))
+    } else {
+        let mut p = Vec::new();
+        for sx in [-1.0, 1.0] {
+            for sy in [-1.0, 1.0] {
+                for sz in [-1.0, 1.0] {
+                    p.push([sx * h[0], sy * h[1], sz * h[2]]);
+                }
+            }
+        }
+        Ok(p)
+    }
+}
+
+/// An extrusion's pieces: the outline's convex parts (Hertel-Mehlhorn over its ear-clipped
+/// triangles), each as a prism of `thickness_m` centred on z = 0.
+fn extrusion_pieces(outline_m: &[P2], thickness_m: f64) -> Vec<Vec<[f64; 3]>> {
+    let mut pts = outline_m.to_vec();
+    if polygon::signed_area(&pts) < 0.0 {
+        pts.reverse();
+    }
+    let tris = polygon::ear_clip(&pts);
+    let z = thickness_m / 2.0;
+    polygon::hertel_mehlhorn(&pts, &tris)
+        .into_iter()
+        .map(|poly| {
+            poly.iter()
+                .flat_map(|&i| [[pts[i][0], pts[i][1], -z], [pts[i][0], pts[i][1], z]])
+                .collect()
+        })
+        .collect()
+}
+
+/// A tube's pieces: one per segment of its centreline, the hull of the equal-area octagons
+/// at its two ends.
+fn tube_pieces(
+    path_m: &[[f64; 3]],
+    radius_m: f64,
+    smooth: bool,
+) -> Result<Vec<Vec<[f64; 3]>>, String> {
+    let c = tube_centerline(path_m, smooth, 3);
+    if c.len() < 2 {
+        return Err("a tube needs at least two path points".into());
+    }
+    let frames = geometry::transport_frames(&c);
+    let ring = |i: usize| -> Vec<[f64; 3]> {
+        let [_, n, b] = frames[i];
+        (0..8)
+            .map(|j| {
+                let (s, co) = (TAU * j as f64 / 8.0).sin_cos();
+                // An octagon with the circle's area.
+                let r = radius_m * equal_area_factor(8);
+                [
+                    c[i][0] + r * (co * n[0] + s * b[0]),
+                    c[i][1] + r * (co * n[1] + s * b[1]),
+                    c[i][2] + r * (co * n[2] + s * b[2]),
+                ]
+            })
+            .collect()
+    };
+    Ok((0..c.len() - 1)
+        .map(|i| {
+            let mut p = ring(i);
+            p.extend(ring(i + 1));
+            p
+        })
+        .collect())
+}
+
+/// A torus's pieces: one per sixteenth of a turn of its arc (at least one), the hull of the
+/// equal-area octagon sections at its two ends.
+fn torus_pieces(major_radius_m: f64, minor_radius_m: f64, arc_deg: f64) -> Vec<Vec<[f64; 3]>> {
+    let arc = arc_deg.min(360.0).to_radians();
+    let n = ((arc / (TAU / 16.0)).ceil() as usize).max(1);
+    let section = |phi: f64| -> Vec<[f64; 3]> {
+        let (sp, cp) = phi.sin_cos();
+        (0..8)
+            .map(|j| {
+                let (sv, cv) = (TAU * j as f64 / 8.0).sin_cos();
+                let r = minor_radius_m * equal_area_factor(8);
+                let rr = major_radius_m + r * cv;
+                [rr * cp, rr * sp, r * sv]
+            })
+            .collect()
+    };
+    (0..n)
+        .map(|i| {
+            let mut p = section(arc * i as f64 / n as f64);
+            p.extend(section(arc * (i + 1) as f64 / n as f64));
+            p
+        })
+        .collect()
 }
 
 /// Solid lathe: greedy runs of the chain whose revolution is (nearly) convex.
