@@ -13,6 +13,88 @@ use handme::render::{AdapterChoice, CropMode};
 use super::render::CropModeArg;
 use super::{CliError, Outcome};
 
+/// `handme bench`'s own flags, as clap parses them.
+#[derive(Debug, clap::Args)]
+pub struct BenchFlags {
+    /// Scene files (default: every scene in scenes/).
+    pub scenes: Vec<PathBuf>,
+    /// Episodes per scene (default: each scene's [episodes] count).
+    #[arg(long, value_name = "N")]
+    pub episodes: Option<usize>,
+    /// Run seed.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// embedding, random, oracle or external:CMD.
+    #[arg(long, value_name = "R", default_value = "embedding")]
+    pub retriever: String,
+    /// Model directory for the embedding retriever (default: the bundled models/default).
+    #[arg(long, value_name = "DIR")]
+    pub model: Option<PathBuf>,
+    /// Episodes run in parallel (default: one per core).
+    #[arg(long, value_name = "J")]
+    pub jobs: Option<usize>,
+    /// Run one deterministic share of the episodes, I of N (1-based).
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Run folder.
+    #[arg(long, value_name = "DIR", default_value = "bench-out")]
+    pub out: PathBuf,
+    /// Complete an interrupted run in --out.
+    #[arg(long)]
+    pub resume: bool,
+    /// Seconds an external policy may take per episode.
+    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    pub policy_timeout: f64,
+    /// Side of the square crops given to the retriever (the model's input: 64).
+    #[arg(long, value_name = "PX", default_value_t = 64)]
+    pub crop_size: u32,
+    /// What the crops show (the model was trained on masked crops).
+    #[arg(long, value_enum, default_value = "masked")]
+    pub crop_mode: CropModeArg,
+    /// Keep every episode's rgb.png and depth.png (always kept for external policies).
+    #[arg(long)]
+    pub keep_frames: bool,
+    /// Which classes episodes ask for, by their side of the official class split
+    /// (objects/splits/v1.toml): test (unseen by the bundled model; the default), train,
+    /// val or any.
+    #[arg(long, value_enum, default_value = "test")]
+    pub answers: AnswersArg,
+    /// Graphics adapter: a substring of its name (default: HANDME_ADAPTER, else the best).
+    #[arg(long, value_name = "SUBSTR")]
+    pub adapter: Option<String>,
+    /// CI gate: exit 3 when a rate falls below its floor, e.g. top1=0.5,e2e=0.45 (rates
+    /// top1, top2, grasp, e2e; fractions in [0, 1]).
+    #[arg(long, value_name = "RATE=MIN,...")]
+    pub fail_under: Option<String>,
+}
+
+impl BenchFlags {
+    /// The options of the run: these flags with the global `--lod-error-mm` (in metres) and
+    /// the scan folders.
+    pub fn into_args(self, lod_error_m: f32, scan_dirs: Vec<PathBuf>) -> BenchArgs {
+        BenchArgs {
+            scenes: self.scenes,
+            episodes: self.episodes,
+            seed: self.seed,
+            retriever: self.retriever,
+            model: self.model,
+            jobs: self.jobs,
+            shard: self.shard,
+            out: self.out,
+            resume: self.resume,
+            policy_timeout_s: self.policy_timeout,
+            crop_size: self.crop_size,
+            crop_mode: self.crop_mode,
+            keep_frames: self.keep_frames,
+            adapter: self.adapter,
+            lod_error_m,
+            scan_dirs,
+            answers: self.answers,
+            fail_under: self.fail_under,
+        }
+    }
+}
+
 /// The options of `handme bench`.
 #[derive(Debug)]
 pub struct BenchArgs {

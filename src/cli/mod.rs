@@ -168,26 +168,7 @@ enum Command {
         check: bool,
     },
     /// Speed of each stage on the reference scene (physics steps/s, render frames/s, crops/s).
-    Perf {
-        /// Scene to measure (default: scenes/reference.toml).
-        #[arg(long, value_name = "SCENE")]
-        scene: Option<PathBuf>,
-        /// Physics steps per round.
-        #[arg(long, default_value_t = 2400)]
-        steps: usize,
-        /// Rendered frames per round.
-        #[arg(long, default_value_t = 10)]
-        frames: u32,
-        /// Rounds; the best is reported.
-        #[arg(long, default_value_t = 3)]
-        repeats: usize,
-        /// Whole benchmark episodes of the scene timed (one job; 0 skips them).
-        #[arg(long, default_value_t = 4)]
-        episodes: usize,
-        /// Colour samples per pixel of the timed frames (1 or 4; the benchmark renders with 4).
-        #[arg(long, default_value_t = 4)]
-        msaa: u32,
-    },
+    Perf(perf::PerfFlags),
     /// Show a robot's links, joints, limits and the flange/tool pose at home.
     Robot {
         /// URDF file (default: the bundled iiwa 14 with gripper).
@@ -221,28 +202,7 @@ enum Command {
     },
     /// Render a scene's settled world: rgb.png, depth.png (16-bit mm), seg.png (false
     /// colour), crops/<object>.png, camera.json and objects.json in DIR.
-    Render {
-        /// Scene file.
-        scene: PathBuf,
-        /// Output folder (replaced as a whole when the render succeeds).
-        #[arg(long, value_name = "DIR")]
-        out: PathBuf,
-        /// Episode seed (object instances, sampled layout).
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Camera name (default: the scene's first camera).
-        #[arg(long, value_name = "NAME")]
-        camera: Option<String>,
-        /// Side of the square object crops in pixels.
-        #[arg(long, value_name = "PX", default_value_t = 96)]
-        crop_size: u32,
-        /// What the crops show.
-        #[arg(long, value_enum, default_value = "context")]
-        crop_mode: render::CropModeArg,
-        /// Graphics adapter: a substring of its name (default: HANDME_ADAPTER, else the best).
-        #[arg(long, value_name = "SUBSTR")]
-        adapter: Option<String>,
-    },
+    Render(render::RenderFlags),
     /// Draw every object class (the real scan where there is one) into one labelled contact
     /// sheet.
     Gallery {
@@ -272,87 +232,10 @@ enum Command {
         cache: Option<PathBuf>,
     },
     /// Evaluate a model with the paper's protocol (5 candidates a task, runs averaged).
-    Eval {
-        /// Model directory (default: the bundled models/default).
-        #[arg(long, value_name = "DIR")]
-        model: Option<PathBuf>,
-        /// unseen, unseen-nouns or ycb (crops of the real scans).
-        #[arg(long)]
-        split: handme::model::EvalSplit,
-        /// Which held-out side of the model's class split to evaluate: test (once per frozen
-        /// config) or val (for choosing configs).
-        #[arg(long, value_enum, default_value = "test")]
-        side: model::SideArg,
-        /// Independent runs averaged.
-        #[arg(long, default_value_t = 5)]
-        runs: usize,
-        /// Seed of the tasks and crops.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Write a contact sheet of example successes and failures (PNG, + a JSON sidecar).
-        #[arg(long, value_name = "FILE.png")]
-        sheet: Option<PathBuf>,
-        /// For --split ycb: scans of held-out proxy classes only, or all scans.
-        #[arg(long, value_enum, default_value = "held-out")]
-        ycb_classes: model::YcbClasses,
-        /// Crop cache folder (default: $HANDME_CACHE or ~/.cache/handme/crops).
-        #[arg(long, value_name = "DIR")]
-        cache: Option<PathBuf>,
-    },
+    Eval(model::EvalFlags),
     /// Run the benchmark: episodes of retrieval and grasping, results in DIR (results.jsonl,
     /// summary.json, summary.md, report.html). No arguments: the default suite.
-    Bench {
-        /// Scene files (default: every scene in scenes/).
-        scenes: Vec<PathBuf>,
-        /// Episodes per scene (default: each scene's [episodes] count).
-        #[arg(long, value_name = "N")]
-        episodes: Option<usize>,
-        /// Run seed.
-        #[arg(long, value_name = "S", default_value_t = 0)]
-        seed: u64,
-        /// embedding, random, oracle or external:CMD.
-        #[arg(long, value_name = "R", default_value = "embedding")]
-        retriever: String,
-        /// Model directory for the embedding retriever (default: the bundled models/default).
-        #[arg(long, value_name = "DIR")]
-        model: Option<PathBuf>,
-        /// Episodes run in parallel (default: one per core).
-        #[arg(long, value_name = "J")]
-        jobs: Option<usize>,
-        /// Run one deterministic share of the episodes, I of N (1-based).
-        #[arg(long, value_name = "I/N")]
-        shard: Option<String>,
-        /// Run folder.
-        #[arg(long, value_name = "DIR", default_value = "bench-out")]
-        out: PathBuf,
-        /// Complete an interrupted run in --out.
-        #[arg(long)]
-        resume: bool,
-        /// Seconds an external policy may take per episode.
-        #[arg(long, value_name = "S", default_value_t = 10.0)]
-        policy_timeout: f64,
-        /// Side of the square crops given to the retriever (the model's input: 64).
-        #[arg(long, value_name = "PX", default_value_t = 64)]
-        crop_size: u32,
-        /// What the crops show (the model was trained on masked crops).
-        #[arg(long, value_enum, default_value = "masked")]
-        crop_mode: render::CropModeArg,
-        /// Keep every episode's rgb.png and depth.png (always kept for external policies).
-        #[arg(long)]
-        keep_frames: bool,
-        /// Which classes episodes ask for, by their side of the official class split
-        /// (objects/splits/v1.toml): test (unseen by the bundled model; the default), train,
-        /// val or any.
-        #[arg(long, value_enum, default_value = "test")]
-        answers: bench::AnswersArg,
-        /// Graphics adapter: a substring of its name (default: HANDME_ADAPTER, else the best).
-        #[arg(long, value_name = "SUBSTR")]
-        adapter: Option<String>,
-        /// CI gate: exit 3 when a rate falls below its floor, e.g. top1=0.5,e2e=0.45 (rates
-        /// top1, top2, grasp, e2e; fractions in [0, 1]).
-        #[arg(long, value_name = "RATE=MIN,...")]
-        fail_under: Option<String>,
-    },
+    Bench(bench::BenchFlags),
     /// Merge the run folders of shards into one summary (equal to one unsharded run).
     Merge {
         /// Shard run folders.
@@ -404,9 +287,8 @@ fn lod_error_m(mm: f64) -> Result<f32, CliError> {
     Ok((mm * 1e-3) as f32)
 }
 
-/// Runs the parsed command line: one match arm per subcommand, each handing its flags to
-/// that command's module. Over 120 lines because the command list is long (the `bench` arm
-/// alone copies 18 flags), not because it does several steps: left whole (issue 21).
+/// Runs the parsed command line: one match arm per subcommand, each handing its flags (with
+/// the global ones it uses) to that command's module.
 fn run(cli: Cli) -> Result<Outcome, CliError> {
     let lod_error_m = lod_error_m(cli.lod_error_mm)?;
     let scans = ScanChoice {
@@ -422,23 +304,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Split { seed, write, check } => {
             split::run(&split::SplitArgs { seed, write, check })
         }
-        Command::Perf {
-            scene,
-            steps,
-            frames,
-            repeats,
-            episodes,
-            msaa,
-        } => perf::run(&perf::PerfArgs {
-            scene,
-            steps,
-            frames,
-            repeats,
-            episodes,
-            msaa_samples: msaa,
-            lod_error_m,
-            scan_dirs: scans.dirs()?,
-        }),
+        Command::Perf(flags) => perf::run(&flags.into_args(lod_error_m, scans.dirs()?)),
         Command::Robot { urdf, scene } => robot::run(urdf, scene),
         Command::Grasp {
             scene,
@@ -450,25 +316,7 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             seed,
             classes,
         } => grasp::run_bench(trials, seed, &scans.dirs()?, &classes),
-        Command::Render {
-            scene,
-            out,
-            seed,
-            camera,
-            crop_size,
-            crop_mode,
-            adapter,
-        } => render::run(&render::RenderArgs {
-            scene,
-            out,
-            seed,
-            camera,
-            crop_size,
-            crop_mode,
-            adapter,
-            lod_error_m,
-            scan_dirs: scans.dirs()?,
-        }),
+        Command::Render(flags) => render::run(&flags.into_args(lod_error_m, scans.dirs()?)),
         Command::Gallery {
             out,
             tile_px,
@@ -483,65 +331,8 @@ fn run(cli: Cli) -> Result<Outcome, CliError> {
             lod_error_m,
         ),
         Command::Train { config, out, cache } => model::train_cmd(config, out, cache),
-        Command::Eval {
-            model: dir,
-            split,
-            side,
-            runs,
-            seed,
-            sheet,
-            ycb_classes,
-            cache,
-        } => model::eval_cmd(
-            model::EvalArgs {
-                model: dir,
-                split,
-                side: side.into(),
-                runs,
-                seed,
-                sheet,
-                ycb_classes,
-                cache,
-            },
-            &scans.dirs()?,
-        ),
-        Command::Bench {
-            scenes,
-            episodes,
-            seed,
-            retriever,
-            model: dir,
-            jobs,
-            shard,
-            out,
-            resume,
-            policy_timeout,
-            crop_size,
-            crop_mode,
-            keep_frames,
-            adapter,
-            answers,
-            fail_under,
-        } => bench::run(&bench::BenchArgs {
-            scenes,
-            episodes,
-            seed,
-            retriever,
-            model: dir,
-            jobs,
-            shard,
-            out,
-            resume,
-            policy_timeout_s: policy_timeout,
-            crop_size,
-            crop_mode,
-            keep_frames,
-            adapter,
-            lod_error_m,
-            scan_dirs: scans.dirs()?,
-            answers,
-            fail_under,
-        }),
+        Command::Eval(flags) => model::eval_cmd(flags.into_args(), &scans.dirs()?),
+        Command::Bench(flags) => bench::run(&flags.into_args(lod_error_m, scans.dirs()?)),
         Command::Merge { dirs, out } => bench::merge(&dirs, &out),
         Command::Retrieve {
             command,

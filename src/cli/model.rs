@@ -228,6 +228,52 @@ fn split_source(
     })
 }
 
+/// `handme eval`'s flags, as clap parses them.
+#[derive(Debug, clap::Args)]
+pub struct EvalFlags {
+    /// Model directory (default: the bundled models/default).
+    #[arg(long, value_name = "DIR")]
+    pub model: Option<PathBuf>,
+    /// unseen, unseen-nouns or ycb (crops of the real scans).
+    #[arg(long)]
+    pub split: EvalSplit,
+    /// Which held-out side of the model's class split to evaluate: test (once per frozen
+    /// config) or val (for choosing configs).
+    #[arg(long, value_enum, default_value = "test")]
+    pub side: SideArg,
+    /// Independent runs averaged.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Seed of the tasks and crops.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write a contact sheet of example successes and failures (PNG, + a JSON sidecar).
+    #[arg(long, value_name = "FILE.png")]
+    pub sheet: Option<PathBuf>,
+    /// For --split ycb: scans of held-out proxy classes only, or all scans.
+    #[arg(long, value_enum, default_value = "held-out")]
+    pub ycb_classes: YcbClasses,
+    /// Crop cache folder (default: $HANDME_CACHE or ~/.cache/handme/crops).
+    #[arg(long, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
+}
+
+impl EvalFlags {
+    /// The arguments of `eval`: these flags, the side as the library's [`Side`].
+    pub fn into_args(self) -> EvalArgs {
+        EvalArgs {
+            model: self.model,
+            split: self.split,
+            side: self.side.into(),
+            runs: self.runs,
+            seed: self.seed,
+            sheet: self.sheet,
+            ycb_classes: self.ycb_classes,
+            cache: self.cache,
+        }
+    }
+}
+
 /// The arguments of `eval`.
 #[derive(Debug)]
 pub struct EvalArgs {

@@ -43,6 +43,46 @@ fn grasp_steps_per_s(
     })
 }
 
+/// `handme perf`'s own flags, as clap parses them.
+#[derive(Debug, clap::Args)]
+pub struct PerfFlags {
+    /// Scene to measure (default: scenes/reference.toml).
+    #[arg(long, value_name = "SCENE")]
+    pub scene: Option<PathBuf>,
+    /// Physics steps per round.
+    #[arg(long, default_value_t = 2400)]
+    pub steps: usize,
+    /// Rendered frames per round.
+    #[arg(long, default_value_t = 10)]
+    pub frames: u32,
+    /// Rounds; the best is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Whole benchmark episodes of the scene timed (one job; 0 skips them).
+    #[arg(long, default_value_t = 4)]
+    pub episodes: usize,
+    /// Colour samples per pixel of the timed frames (1 or 4; the benchmark renders with 4).
+    #[arg(long, default_value_t = 4)]
+    pub msaa: u32,
+}
+
+impl PerfFlags {
+    /// The options of the run: these flags with the global `--lod-error-mm` (in metres) and
+    /// the scan folders.
+    pub fn into_args(self, lod_error_m: f32, scan_dirs: Vec<PathBuf>) -> PerfArgs {
+        PerfArgs {
+            scene: self.scene,
+            steps: self.steps,
+            frames: self.frames,
+            repeats: self.repeats,
+            episodes: self.episodes,
+            msaa_samples: self.msaa,
+            lod_error_m,
+            scan_dirs,
+        }
+    }
+}
+
 /// The options of `handme perf`.
 #[derive(Debug)]
 pub struct PerfArgs {

@@ -23,6 +23,49 @@ pub enum CropModeArg {
     Masked,
 }
 
+/// `handme render`'s own flags, as clap parses them.
+#[derive(Debug, clap::Args)]
+pub struct RenderFlags {
+    /// Scene file.
+    pub scene: PathBuf,
+    /// Output folder (replaced as a whole when the render succeeds).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Episode seed (object instances, sampled layout).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Camera name (default: the scene's first camera).
+    #[arg(long, value_name = "NAME")]
+    pub camera: Option<String>,
+    /// Side of the square object crops in pixels.
+    #[arg(long, value_name = "PX", default_value_t = 96)]
+    pub crop_size: u32,
+    /// What the crops show.
+    #[arg(long, value_enum, default_value = "context")]
+    pub crop_mode: CropModeArg,
+    /// Graphics adapter: a substring of its name (default: HANDME_ADAPTER, else the best).
+    #[arg(long, value_name = "SUBSTR")]
+    pub adapter: Option<String>,
+}
+
+impl RenderFlags {
+    /// The options of the render: these flags with the global `--lod-error-mm` (in metres)
+    /// and the scan folders.
+    pub fn into_args(self, lod_error_m: f32, scan_dirs: Vec<PathBuf>) -> RenderArgs {
+        RenderArgs {
+            scene: self.scene,
+            out: self.out,
+            seed: self.seed,
+            camera: self.camera,
+            crop_size: self.crop_size,
+            crop_mode: self.crop_mode,
+            adapter: self.adapter,
+            lod_error_m,
+            scan_dirs,
+        }
+    }
+}
+
 /// The options of `handme render`.
 #[derive(Debug)]
 pub struct RenderArgs {
