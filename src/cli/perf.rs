@@ -1,6 +1,6 @@
 //! `handme perf`: the speed of each stage on the reference scene.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use serde_json::json;
 
@@ -171,33 +171,11 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
     }
     // Whole episodes of the scene (one job): episodes/s and the medians of the retriever
     // (the bundled model) and of grasp planning.
-    let mut episode_text = String::new();
-    if episodes > 0 {
-        let out = std::env::temp_dir().join(format!("handme-perf-{}", std::process::id()));
-        let mut cfg = bench::BenchConfig::defaults(out.clone()).map_err(CliError::internal)?;
-        cfg.scenes = vec![path.clone()];
-        cfg.episodes_per_scene = Some(episodes);
-        cfg.jobs = 1;
-        cfg.lod_error_m = args.lod_error_m;
-        let run = bench::run(&cfg, &lib, &|_, _, _| {});
-        let _ = std::fs::remove_dir_all(&out);
-        let run = run.map_err(CliError::internal)?;
-        let t = &run.summary.timing;
-        let retrieve_ms = t.retrieve.median_s * 1e3;
-        let plan_ms = t.plan.median_s * 1e3;
-        if let Some(obj) = json.as_object_mut() {
-            obj.insert("episodes".into(), json!(episodes));
-            obj.insert("episodes_per_s".into(), json!(t.episodes_per_s));
-            obj.insert("retrieve_ms".into(), json!(retrieve_ms));
-            obj.insert("plan_ms".into(), json!(plan_ms));
-            obj.insert("sim_to_wall".into(), json!(t.sim_to_wall));
-        }
-        episode_text = format!(
-            "episodes: {:.2} episodes/s (one job, {episodes} episodes), retrieve {:.1} ms, \
-             plan {:.1} ms (medians), simulated/wall {:.1}\n",
-            t.episodes_per_s, retrieve_ms, plan_ms, t.sim_to_wall
-        );
-    }
+    let episode_text = if episodes > 0 {
+        time_episodes(&path, episodes, args.lod_error_m, &lib, &mut json)?
+    } else {
+        String::new()
+    };
     let text = format!(
         "{}: physics {:.0} steps/s (best of {} rounds of {} steps; dt {:.5} s, {} substep(s))\n",
         path.display(),
@@ -223,4 +201,40 @@ pub fn run(args: &PerfArgs) -> Result<Outcome, CliError> {
         render.adapter
     ) + &episode_text;
     Ok(Outcome::ok(json, text))
+}
+
+/// Times `episodes` whole benchmark episodes of the scene at `path` (one job, the bundled
+/// model): adds episodes/s and the medians of the retriever and of grasp planning to `json`
+/// and gives their line of text.
+fn time_episodes(
+    path: &Path,
+    episodes: usize,
+    lod_error_m: f32,
+    lib: &handme::assets::ObjectLibrary,
+    json: &mut serde_json::Value,
+) -> Result<String, CliError> {
+    let out = std::env::temp_dir().join(format!("handme-perf-{}", std::process::id()));
+    let mut cfg = bench::BenchConfig::defaults(out.clone()).map_err(CliError::internal)?;
+    cfg.scenes = vec![path.to_path_buf()];
+    cfg.episodes_per_scene = Some(episodes);
+    cfg.jobs = 1;
+    cfg.lod_error_m = lod_error_m;
+    let run = bench::run(&cfg, lib, &|_, _, _| {});
+    let _ = std::fs::remove_dir_all(&out);
+    let run = run.map_err(CliError::internal)?;
+    let t = &run.summary.timing;
+    let retrieve_ms = t.retrieve.median_s * 1e3;
+    let plan_ms = t.plan.median_s * 1e3;
+    if let Some(obj) = json.as_object_mut() {
+        obj.insert("episodes".into(), json!(episodes));
+        obj.insert("episodes_per_s".into(), json!(t.episodes_per_s));
+        obj.insert("retrieve_ms".into(), json!(retrieve_ms));
+        obj.insert("plan_ms".into(), json!(plan_ms));
+        obj.insert("sim_to_wall".into(), json!(t.sim_to_wall));
+    }
+    Ok(format!(
+        "episodes: {:.2} episodes/s (one job, {episodes} episodes), retrieve {:.1} ms, \
+         plan {:.1} ms (medians), simulated/wall {:.1}\n",
+        t.episodes_per_s, retrieve_ms, plan_ms, t.sim_to_wall
+    ))
 }
