@@ -772,18 +772,18 @@ fn planned_episodes_follow_the_candidate_rule_with_fetchable_answers() {
     );
     // A scene with no class of the side to ask for is left out, named, not run.
     cfg.answers = bench::Answers::Val;
-    cfg.scenes = vec![root().join("scenes/kitchen_counter.toml"), small_scene()];
+    cfg.scenes = vec![root().join("scenes/workshop_bench.toml"), small_scene()];
     let val = bench::load_suite(&cfg, &lib).unwrap();
     assert!(
-        val.manifest.skipped_scenes.contains_key("kitchen_counter"),
+        val.manifest.skipped_scenes.contains_key("workshop_bench"),
         "{:?}",
         val.manifest
     );
     assert!(val.episodes.iter().all(|e| e.scene == "small"));
-    cfg.scenes = vec![root().join("scenes/kitchen_counter.toml")];
+    cfg.scenes = vec![root().join("scenes/workshop_bench.toml")];
     let err = bench::load_suite(&cfg, &lib).err().unwrap().to_string();
     assert!(
-        err.contains("--answers") && err.contains("kitchen_counter"),
+        err.contains("--answers") && err.contains("workshop_bench"),
         "{err}"
     );
 }
@@ -875,6 +875,8 @@ fn a_target_out_of_view_fails_as_not_visible() {
     let out = tmp_dir("hidden");
     let mut cfg = config(&out, RetrieverSpec::Oracle, 6, 1);
     cfg.scenes = vec![root().join("tests/fixtures/bench/hidden_target.toml")];
+    // Visibility, not the split: the mug and the scissors are both training classes.
+    cfg.answers = bench::Answers::Any;
     let res = run(&cfg);
     assert_eq!(res.records.len(), 6);
     let mut hidden = 0;
@@ -1009,11 +1011,12 @@ fn readme_lists_every_failure_reason() {
 fn a_scene_without_answers_of_the_side_is_left_out_and_said() {
     let out = tmp_dir("answers-val");
     let out_s = out.to_string_lossy().to_string();
-    let kitchen = root().join("scenes/kitchen_counter.toml");
+    // The workshop's pool holds no class of the official split's `val` side.
+    let workshop = root().join("scenes/workshop_bench.toml");
     let small = small_scene();
     let (code, json, stderr) = handme(&[
         "bench",
-        &kitchen.to_string_lossy(),
+        &workshop.to_string_lossy(),
         &small.to_string_lossy(),
         "--answers",
         "val",
@@ -1030,11 +1033,11 @@ fn a_scene_without_answers_of_the_side_is_left_out_and_said() {
     assert_eq!(code, 0, "{stderr}");
     assert_eq!(json["episodes"], 1, "only the small scene ran");
     assert!(
-        stderr.contains("scene kitchen_counter left out"),
+        stderr.contains("scene workshop_bench left out"),
         "{stderr}"
     );
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
-    assert!(md.contains("scene `kitchen_counter` left out"), "{md}");
+    assert!(md.contains("scene `workshop_bench` left out"), "{md}");
     assert_eq!(json["by_answer_side"]["val"]["episodes"], 1);
     let _ = std::fs::remove_dir_all(&out);
 }

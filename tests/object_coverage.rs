@@ -170,8 +170,12 @@ fn every_class_has_a_noun_and_a_lowercase_base_form_verb() {
         assert!(!nouns.is_empty(), "{}: no noun", f.stem);
         assert!(!verbs.is_empty(), "{}: no verb", f.stem);
         for w in nouns.iter().chain(&verbs) {
+            // Lowercase words; a hyphen joins two words of one noun ("yo-yo", "u-lock").
+            let joined = w
+                .split([' ', '-'])
+                .all(|part| !part.is_empty() && part.chars().all(|c| c.is_ascii_lowercase()));
             assert!(
-                !w.is_empty() && w.chars().all(|c| c.is_ascii_lowercase() || c == ' '),
+                joined && (!w.contains('-') || nouns.contains(w)),
                 "{}: {w:?} is not lowercase words",
                 f.stem
             );
