@@ -99,6 +99,12 @@ pub struct GraspConfig {
     /// soft contacts. Candidates whose squeeze exceeds [`GraspConfig::force_cap_n`] are tried
     /// last.
     pub min_force_cap_n: f64,
+    /// Deepest the pads may sink into a light object at the force floor (m). Rapier's
+    /// contacts are soft per unit mass (stiffness `m (2 pi f)^2`, f
+    /// [`crate::sim::WorldConfig::contact_frequency_hz`]), so [`GraspConfig::min_force_cap_n`]
+    /// sinks a pad about 12 mm into a 2.3 g toy brick and the pads meet through it: the floor
+    /// is lowered to the squeeze that sinks a pad this deep (the holding squeeze still wins).
+    pub max_pad_sink_m: f64,
     /// Safety factor on the holding force.
     pub force_safety: f64,
     /// Radius of the pads' contact patch assumed for the friction torque that keeps an
@@ -144,6 +150,7 @@ impl Default for GraspConfig {
             hold_s: 1.0,
             force_cap_n: 40.0,
             min_force_cap_n: 1.0,
+            max_pad_sink_m: 0.001,
             force_safety: 5.0,
             pad_patch_radius_m: 0.005,
             close_time_s: 0.6,
@@ -406,10 +413,7 @@ fn execute(
         .collect();
     let acc = vec![cfg.acceleration_rad_s2; arm.dof()];
     let mut tracker = Tracker::default();
-    let force_cap = holding_force_n(world, target, &plan.cand.world_from_tcp, cfg)
-        .map_or(cfg.force_cap_n, |f| {
-            f.clamp(cfg.min_force_cap_n, cfg.force_cap_n)
-        });
+    let force_cap = squeeze_n(world, target, &plan.cand.world_from_tcp, cfg);
     let mut max_lowest = rest_low;
     let mut closed_width = None;
     let mut closed_contacts = [false; 2];
@@ -548,6 +552,25 @@ pub(super) fn holding_force_n(
     let d = (com.coords - world_from_tcp.translation.vector).xy().norm();
     let lever = 1.0 + d / cfg.pad_patch_radius_m;
     Some(cfg.force_safety * s.mass_kg * g * lever / (2.0 * mu))
+}
+
+/// The finger force cap of a grasp at `world_from_tcp`: the holding squeeze
+/// ([`holding_force_n`]) within the force cap and a floor, [`GraspConfig::min_force_cap_n`]
+/// or, on a light object, the squeeze that sinks a pad [`GraspConfig::max_pad_sink_m`] into
+/// its soft contact, if less.
+fn squeeze_n(
+    world: &World,
+    target: usize,
+    world_from_tcp: &Isometry3<f64>,
+    cfg: &GraspConfig,
+) -> f64 {
+    let omega = 2.0 * std::f64::consts::PI * world.config().contact_frequency_hz;
+    let sink_n = world.object_spec(target).map_or(f64::INFINITY, |s| {
+        s.mass_kg * omega * omega * cfg.max_pad_sink_m
+    });
+    let floor = cfg.min_force_cap_n.min(sink_n).min(cfg.force_cap_n);
+    holding_force_n(world, target, world_from_tcp, cfg)
+        .map_or(cfg.force_cap_n, |f| f.clamp(floor, cfg.force_cap_n))
 }
 
 /// Whether each finger touches object `target` now.
