@@ -1032,10 +1032,7 @@ fn a_scene_without_answers_of_the_side_is_left_out_and_said() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     assert_eq!(json["episodes"], 1, "only the small scene ran");
-    assert!(
-        stderr.contains("scene workshop_bench left out"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("scene workshop_bench left out"), "{stderr}");
     let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(md.contains("scene `workshop_bench` left out"), "{md}");
     assert_eq!(json["by_answer_side"]["val"]["episodes"], 1);

@@ -170,12 +170,17 @@ fn every_class_has_a_noun_and_a_lowercase_base_form_verb() {
         assert!(!nouns.is_empty(), "{}: no noun", f.stem);
         assert!(!verbs.is_empty(), "{}: no verb", f.stem);
         for w in nouns.iter().chain(&verbs) {
-            // Lowercase words; a hyphen joins two words of one noun ("yo-yo", "u-lock").
-            let joined = w
-                .split([' ', '-'])
-                .all(|part| !part.is_empty() && part.chars().all(|c| c.is_ascii_lowercase()));
+            // Lowercase words (a noun's may hold digits: "mp3 player"); in a noun a hyphen or
+            // an apostrophe joins two words ("yo-yo", "hen's egg"), as the tokenizer splits them.
+            let noun = nouns.contains(w);
+            let joined = w.split([' ', '-', '\'']).all(|part| {
+                !part.is_empty()
+                    && part
+                        .chars()
+                        .all(|c| c.is_ascii_lowercase() || (noun && c.is_ascii_digit()))
+            });
             assert!(
-                joined && (!w.contains('-') || nouns.contains(w)),
+                joined && (!w.contains(['-', '\'']) || noun),
                 "{}: {w:?} is not lowercase words",
                 f.stem
             );

@@ -372,7 +372,6 @@ fn summary_text(
     text
 }
 
-
 /// What `gallery` draws.
 pub struct GalleryArgs {
     /// Folders of real scans (drawn instead of their proxies, unless `instances` is given).

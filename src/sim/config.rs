@@ -101,7 +101,8 @@ pub struct WorldConfig {
     /// (default: 0.025, six steps of 1/240 s).
     pub settle_rest_run_s: f64,
     /// Tilt of an object's z axis from its spawn orientation beyond which it has tipped over
-    /// (rad) (default: 0.35).
+    /// (rad) (default: 0.5, about 29 deg: an object that falls over turns about 1.57 rad, while
+    /// a fruit lying on its side may roll a quarter of that about its own axis).
     pub max_tilt_rad: f64,
     /// Placement rounds of [`crate::sim::World::from_scene`] before it gives up (default: 5).
     pub placement_tries: usize,
@@ -142,7 +143,7 @@ impl Default for WorldConfig {
             settle_time_cap_s: 2.0,
             settle_min_s: 0.05,
             settle_rest_run_s: 0.025,
-            max_tilt_rad: 0.35,
+            max_tilt_rad: 0.5,
             placement_tries: 5,
         }
     }
