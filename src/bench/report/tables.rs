@@ -26,13 +26,7 @@ fn group_table(
         esc(first)
     );
     for (k, g) in groups {
-        let attr = filter.map_or(String::new(), |f| {
-            format!(
-                " class=\"link\" data-set=\"{}\" data-value=\"{}\" title=\"show these episodes\"",
-                f,
-                esc(k)
-            )
-        });
+        let attr = link_attr(filter, k);
         let _ = write!(
             out,
             "<tr{attr}><td class=\"key\">{}</td><td class=\"n\">{}</td>{}{}<td class=\"n\">{}</td>{}{}</tr>",
@@ -100,13 +94,7 @@ fn count_table(
     rows.sort_by(|a, b| b.1.cmp(a.1).then_with(|| a.0.cmp(b.0)));
     for (reason, n) in rows {
         let share = *n as f64 / total.max(1) as f64;
-        let attr = filter.map_or(String::new(), |f| {
-            format!(
-                " class=\"link\" data-set=\"{}\" data-value=\"{}\" title=\"show these episodes\"",
-                f,
-                esc(reason)
-            )
-        });
+        let attr = link_attr(filter, reason);
         let _ = write!(
             out,
             "<tr{attr}><td class=\"key\"><span class=\"dot {}\"></span>{}</td><td class=\"n\">{n}</td>\
@@ -231,4 +219,16 @@ pub(super) fn breakdown(h: &mut String, s: &Summary) {
     grasp_class_table(h, s);
     timing_table(h, s);
     h.push_str("</section>");
+}
+
+/// The attributes that make a table row set the episode filter `filter` to `value` when
+/// clicked; empty when the table has no filter.
+fn link_attr(filter: Option<&str>, value: &str) -> String {
+    filter.map_or(String::new(), |f| {
+        format!(
+            " class=\"link\" data-set=\"{}\" data-value=\"{}\" title=\"show these episodes\"",
+            f,
+            esc(value)
+        )
+    })
 }
