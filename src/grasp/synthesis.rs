@@ -170,6 +170,17 @@ pub struct SynthesisConfig {
     pub side_min_height_m: f64,
     /// Most candidates returned.
     pub max_candidates: usize,
+    /// Depth of the contact zone on each side (m): the samples within this of the
+    /// outermost one along the closing axis are the ones a pad touches, and their normals
+    /// give the antipodal quality (at most a quarter of the width, so that on a thin rod the
+    /// two sides stay apart). Deeper zones take in faces the pad never meets (the top face
+    /// of a comb beside its edge) and blur the normals.
+    pub contact_window_m: f64,
+    /// Lowest antipodal quality (mean normal along the closing axis, the worse side) kept.
+    pub min_antipodal: f64,
+    /// Score lost per metre between the TCP and the object's centroid across the approach:
+    /// grasps far from the middle turn in the pads or squeeze the object out sideways.
+    pub off_centre_weight_per_m: f64,
 }
 
 impl Default for SynthesisConfig {
@@ -180,6 +191,9 @@ impl Default for SynthesisConfig {
             tip_above_table_m: 0.001,
             side_min_height_m: 0.075,
             max_candidates: 40,
+            contact_window_m: 0.001,
+            min_antipodal: 0.35,
+            off_centre_weight_per_m: 12.0,
         }
     }
 }
@@ -488,10 +502,9 @@ fn evaluate(
     let mut pad_hits = 0usize;
     let vmax = v0 + width / 2.0;
     let vmin = v0 - width / 2.0;
-    // Depth of the contact zone at each side: 4 mm, but at most a quarter of the width, so
-    // that on a thin rod the two sides' samples stay apart (else both see its whole
-    // circumference and the normals average out).
-    let window = (0.25 * width).min(0.004);
+    // At most a quarter of the width: on a thin rod both sides' zones would otherwise see its
+    // whole circumference, and the normals average out.
+    let window = (0.25 * width).min(cfg.contact_window_m);
     for l in local {
         let du = (l.u - u0).abs();
         let dv = l.v - v0;
@@ -527,7 +540,7 @@ fn evaluate(
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let antipodal = mean(&left).min(mean(&right)).clamp(0.0, 1.0);
-    if antipodal < 0.35 {
+    if antipodal < cfg.min_antipodal {
         return None;
     }
     let tcp = centroid + x * u0 + c * v0 + a * w0;
@@ -536,7 +549,8 @@ fn evaluate(
     // How far the pads reach into the object along the approach (more is firmer).
     let _ = w_back;
     let pad_cover = (pad_hits as f64 / 20.0).min(1.0);
-    let score = 1.5 * antipodal + 0.4 * clearance + 0.3 * pad_cover - 2.5 * off_centre
+    let score = 1.5 * antipodal + 0.4 * clearance + 0.3 * pad_cover
+        - cfg.off_centre_weight_per_m * off_centre
         + if kind == ApproachKind::TopDown {
             0.3
         } else {
@@ -606,7 +620,58 @@ mod tests {
             .collect();
         let c = synthesize(&pts, 0.72, [0.0, 0.0], &SynthesisConfig::default());
         let best = c.first().expect("a 3.3 mm rod is graspable");
-        assert!(best.width_m < 0.005, "width {}", best.width_m);
         assert!(best.antipodal > 0.6, "antipodal {}", best.antipodal);
+        // Taken straight across (closing at an angle to the rod, the slab spans more of it).
+        let across = c
+            .iter()
+            .find(|k| k.width_m < 0.005)
+            .expect("a grasp across the rod");
+        assert!(across.antipodal > 0.6, "antipodal {}", across.antipodal);
+    }
+
+    #[test]
+    fn a_flat_bar_is_judged_by_its_edges_not_its_top_face() {
+        // A comb-like bar (180 x 35 x 4 mm) lying flat: the pads touch its 4 mm side faces.
+        // Its top face beside the edges faces up, away from the pads; a contact zone deep
+        // enough to take it in would halve the antipodal quality of a good grasp.
+        let (half, top) = (Vector3::new(0.09, 0.0175, 0.002), 0.72);
+        let centre = Point3::new(0.5, 0.0, top + half.z);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let area = [half.y * half.z, half.x * half.z, half.x * half.y];
+        let total: f64 = area.iter().sum();
+        let pts: Vec<SurfacePoint> = (0..3000)
+            .map(|_| {
+                let r = rng.random::<f64>() * total;
+                let axis = if r < area[0] {
+                    0
+                } else if r < area[0] + area[1] {
+                    1
+                } else {
+                    2
+                };
+                let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
+                let mut d = Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                );
+                d[axis] = sign;
+                let mut n = Vector3::zeros();
+                n[axis] = sign;
+                SurfacePoint {
+                    p: centre + d.component_mul(&half),
+                    n,
+                }
+            })
+            .collect();
+        let c = synthesize(&pts, top, [0.0, 0.0], &SynthesisConfig::default());
+        let best = c.first().expect("a 35 mm wide bar fits the stroke");
+        assert!(
+            (best.width_m - 0.035).abs() < 0.002,
+            "width {}",
+            best.width_m
+        );
+        // A 4 mm contact zone measured 0.47 here: the top face's normals beside the edges.
+        assert!(best.antipodal > 0.7, "antipodal {}", best.antipodal);
     }
 }
