@@ -135,6 +135,53 @@ fn wall_scene(model: &RobotModel, arm: &Arm) -> CollisionModel {
     cm
 }
 
+/// A pre-shaped opening holds the fingers where a wide-open gripper would not fit.
+#[test]
+fn a_preshaped_opening_frees_the_fingers_beside_an_obstacle() {
+    let model = robot();
+    let arm = Arm::new(&model, table_base()).unwrap_or_else(|e| panic!("{e}"));
+    let down = UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0);
+    let tcp = Isometry3::from_parts(Translation3::new(0.6, 0.0, 0.9), down);
+    let q = arm
+        .ik(&tcp, &HOME, &IkOptions::default(), |_| true)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    // A 4 mm cube beside the TCP along the closing axis, where a pad of the 85 mm opening
+    // stands (42.5 mm out), at the pads' height.
+    let h = 0.002f32;
+    let corners: Vec<[f32; 3]> = (0..8)
+        .map(|k| {
+            let s = |b: i32| if k & b != 0 { h } else { -h };
+            [s(1), s(2), s(4)]
+        })
+        .collect();
+    let mut wide = CollisionModel::new(&model, &arm, 0.085, 0.0).unwrap_or_else(|e| panic!("{e}"));
+    for y in [-0.0445, 0.0445] {
+        wide.add_object(
+            0,
+            std::slice::from_ref(&corners),
+            &Isometry3::translation(0.6, y, 0.9),
+        );
+    }
+    assert!(
+        !wide.is_free(&arm, &q, &[]),
+        "a wide-open finger overlaps the cube"
+    );
+    let narrow = wide
+        .with_finger_opening(&model, &arm, 0.03)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(narrow.finger_opening_m(), 0.03);
+    assert!(
+        narrow.is_free(&arm, &q, &[]),
+        "fingers 30 mm apart clear it"
+    );
+    // The obstacles came along: at the opening the cubes were placed for, they still collide.
+    let back = narrow
+        .with_finger_opening(&model, &arm, 0.085)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(!back.is_free(&arm, &q, &[]));
+}
+
 #[test]
 fn planner_goes_around_an_obstacle() {
     let model = robot();

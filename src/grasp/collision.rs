@@ -271,6 +271,21 @@ impl CollisionModel {
         self.finger_opening_m
     }
 
+    /// The same model (obstacles and margin) with the fingers held at `finger_opening_m`.
+    pub fn with_finger_opening(
+        &self,
+        model: &RobotModel,
+        arm: &Arm,
+        finger_opening_m: f64,
+    ) -> Result<CollisionModel, GraspError> {
+        let robot = CollisionModel::new(model, arm, finger_opening_m, self.margin_m)?;
+        Ok(CollisionModel {
+            obstacles: self.obstacles.clone(),
+            groups: self.groups.clone(),
+            ..robot
+        })
+    }
+
     /// Adds the table: a box of `size_xy_m` centred at `center_xy_m` whose top is at
     /// `top_height_m`, `thickness_m` thick.
     pub fn add_table(

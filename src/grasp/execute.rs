@@ -418,6 +418,8 @@ fn execute(
     let mut closed_width = None;
     let mut closed_contacts = [false; 2];
     let res = (|| -> Result<(), SimError> {
+        // Pre-shape the opening on the way (the synthesis checked the fingers there).
+        world.open(plan.cand.opening_m)?;
         let transit = Trajectory::stop_at_waypoints(&plan.transit, &vel, &acc);
         run(world, &transit, &mut tracker, 0.0, target, &mut max_lowest)?;
         let approach = Trajectory::through_samples(&plan.approach, &slow, &acc);

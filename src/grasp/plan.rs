@@ -50,6 +50,7 @@ pub(super) fn plan_grasp(
         return Ok(None);
     };
     let planning = Planning {
+        model,
         arm: &arm,
         cm: &cm,
         tight: &tight,
@@ -166,6 +167,7 @@ fn hardest_last(
 
 /// What trying one candidate needs: the arm, the two collision models, the start.
 struct Planning<'a> {
+    model: &'a RobotModel,
     arm: &'a Arm,
     /// The model with the transit margin.
     cm: &'a CollisionModel,
@@ -193,7 +195,11 @@ impl Planning<'_> {
     /// Tries `cand` (of rank `rank`): IK at the grasp and the pre-grasp, the straight
     /// approach and lift, then the transit from the start to the pre-grasp.
     fn attempt(&self, rank: usize, cand: GraspCandidate) -> Result<Attempt, GraspError> {
-        let (arm, cm, tight, tid, cfg) = (self.arm, self.cm, self.tight, self.tid, self.cfg);
+        let (arm, cm, tid, cfg) = (self.arm, self.cm, self.tid, self.cfg);
+        // At and near the grasp the fingers stand at the candidate's pre-shaped opening.
+        let tight = &self
+            .tight
+            .with_finger_opening(self.model, arm, cand.opening_m)?;
         let q0 = &self.q0;
         let ik = IkOptions {
             seed: crate::seed::xor_seed(self.seed, rank as u64, 8),

@@ -58,6 +58,9 @@ pub struct GraspCandidate {
     pub kind: ApproachKind,
     /// Object width between the contacts (m).
     pub width_m: f64,
+    /// Width between the pads the gripper opens to before it approaches (m): the width
+    /// plus [`SynthesisConfig::preshape_margin_m`] on each side, at most the stroke.
+    pub opening_m: f64,
     /// Antipodal quality in [0, 1]: 1 when both contact normals are along the closing axis.
     pub antipodal: f64,
     /// Overall score (higher is better).
@@ -181,6 +184,11 @@ pub struct SynthesisConfig {
     /// Score lost per metre between the TCP and the object's centroid across the approach:
     /// grasps far from the middle turn in the pads or squeeze the object out sideways.
     pub off_centre_weight_per_m: f64,
+    /// How far each open finger's pad stands outside its contact on the approach (m): the
+    /// gripper opens to the planned width plus twice this, not to its whole stroke, so
+    /// that a finger does not land on the far side of a ring, in a pot beside its handle,
+    /// or on a neighbour.
+    pub preshape_margin_m: f64,
 }
 
 impl Default for SynthesisConfig {
@@ -194,6 +202,7 @@ impl Default for SynthesisConfig {
             contact_window_m: 0.001,
             min_antipodal: 0.35,
             off_centre_weight_per_m: 12.0,
+            preshape_margin_m: 0.012,
         }
     }
 }
@@ -495,7 +504,7 @@ fn evaluate(
     w_back: f64,
 ) -> Option<GraspCandidate> {
     let g = &cfg.gripper;
-    let half_open = g.stroke_m / 2.0;
+    let half_open = (width / 2.0 + cfg.preshape_margin_m).min(g.stroke_m / 2.0);
     let fw = g.finger_width_m / 2.0 + cfg.clearance_m;
     let mut left: Vec<f64> = Vec::new();
     let mut right: Vec<f64> = Vec::new();
@@ -564,6 +573,7 @@ fn evaluate(
         ),
         kind,
         width_m: width,
+        opening_m: 2.0 * half_open,
         antipodal,
         score,
     })
@@ -673,5 +683,48 @@ mod tests {
         );
         // A 4 mm contact zone measured 0.47 here: the top face's normals beside the edges.
         assert!(best.antipodal > 0.7, "antipodal {}", best.antipodal);
+    }
+
+    #[test]
+    fn a_ring_is_taken_across_its_band_with_the_fingers_preshaped() {
+        // A scrunchie-like ring lying flat (centre radius 31 mm, band radius 9 mm, 80 mm
+        // across): wide open, a finger would land on the far side of the ring; opened to the
+        // band's width plus the pre-shape margin, one finger goes down the hole.
+        let (big, small, top) = (0.031, 0.009, 0.72);
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let pts: Vec<SurfacePoint> = (0..4000)
+            .map(|_| {
+                let (a, b) = (
+                    rng.random::<f64>() * std::f64::consts::TAU,
+                    rng.random::<f64>() * std::f64::consts::TAU,
+                );
+                let n = Vector3::new(b.cos() * a.cos(), b.cos() * a.sin(), b.sin());
+                let centre = Point3::new(0.5 + big * a.cos(), big * a.sin(), top + small);
+                SurfacePoint {
+                    p: centre + n * small,
+                    n,
+                }
+            })
+            .collect();
+        let cfg = SynthesisConfig::default();
+        let c = synthesize(&pts, top, [0.0, 0.0], &cfg);
+        let best = c.first().expect("the band fits between the pads");
+        assert!(
+            (best.width_m - 2.0 * small).abs() < 0.003,
+            "width {}",
+            best.width_m
+        );
+        let opening = best.width_m + 2.0 * cfg.preshape_margin_m;
+        assert!(
+            (best.opening_m - opening).abs() < 1e-9,
+            "opening {}",
+            best.opening_m
+        );
+        assert!(best.opening_m < cfg.gripper.stroke_m);
+        let wide_open = SynthesisConfig {
+            preshape_margin_m: 1.0,
+            ..SynthesisConfig::default()
+        };
+        assert!(synthesize(&pts, top, [0.0, 0.0], &wide_open).is_empty());
     }
 }
