@@ -62,8 +62,14 @@ pub(super) fn plan_grasp(
     let mut any_ik = false;
     let mut last_detail = String::new();
     for (rank, c) in cands.iter().take(cfg.max_candidates_tried).enumerate() {
+        // At and near the grasp the fingers stand at the candidate's pre-shaped opening (the
+        // same for both ways round).
+        let tight =
+            planning
+                .tight
+                .with_finger_opening(planning.model, planning.arm, c.opening_m)?;
         for cand in [c.clone(), flipped(c)] {
-            match planning.attempt(rank, cand)? {
+            match planning.attempt(rank, cand, &tight)? {
                 Attempt::Planned(plan) => return Ok(Some(plan)),
                 Attempt::NoMotion(detail) => last_detail = detail,
                 Attempt::NoTransit(detail) => {
@@ -171,7 +177,8 @@ struct Planning<'a> {
     arm: &'a Arm,
     /// The model with the transit margin.
     cm: &'a CollisionModel,
-    /// The model with the near margin.
+    /// The model with the near margin, fingers wide open (each candidate's opening is set
+    /// from it).
     tight: &'a CollisionModel,
     /// The target, which the fingers may touch.
     tid: ObstacleId,
@@ -193,13 +200,15 @@ enum Attempt {
 
 impl Planning<'_> {
     /// Tries `cand` (of rank `rank`): IK at the grasp and the pre-grasp, the straight
-    /// approach and lift, then the transit from the start to the pre-grasp.
-    fn attempt(&self, rank: usize, cand: GraspCandidate) -> Result<Attempt, GraspError> {
+    /// approach and lift, then the transit from the start to the pre-grasp. `tight` is the
+    /// near-margin model with the fingers at the candidate's opening.
+    fn attempt(
+        &self,
+        rank: usize,
+        cand: GraspCandidate,
+        tight: &CollisionModel,
+    ) -> Result<Attempt, GraspError> {
         let (arm, cm, tid, cfg) = (self.arm, self.cm, self.tid, self.cfg);
-        // At and near the grasp the fingers stand at the candidate's pre-shaped opening.
-        let tight = &self
-            .tight
-            .with_finger_opening(self.model, arm, cand.opening_m)?;
         let q0 = &self.q0;
         let ik = IkOptions {
             seed: crate::seed::xor_seed(self.seed, rank as u64, 8),
