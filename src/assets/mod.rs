@@ -22,9 +22,9 @@ pub use mesh_file::{MeshError, SUPPORTED_MESH_EXTENSIONS, load_mesh_file};
 pub use obj::load_obj;
 pub use objects::{
     ClassReport, ConvexPiece, FileIssue, KNOWN_SHAPES, MassProps, MassSpec, ObjectClass,
-    ObjectError, ObjectInstance, ObjectLibrary, Part, PartMaterial, PartPose, Pattern, ScanUse,
-    Shape as PartShape, ShapeFamily, ShapeKind, TRIANGLE_BUDGET, Variation,
-    compound_mass_properties,
+    ObjectError, ObjectInstance, ObjectLibrary, Part, PartMaterial, PartPose, Pattern, PieceMerge,
+    ScanUse, Shape as PartShape, ShapeFamily, ShapeKind, TRIANGLE_BUDGET, Variation,
+    compound_mass_properties, merge_convex_pieces,
 };
 pub use objects::{
     INDEPENDENT_CORRELATION, RatioSpread, ShapeVariation, VARIES_FACTOR, shape_variation,

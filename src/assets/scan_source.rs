@@ -141,17 +141,27 @@ pub struct ScanObject {
 }
 
 impl ScanObject {
-    /// The collision pieces usable as convex hulls (4 or more vertices), as [`ConvexPiece`]s;
-    /// empty when the object has no V-HACD decomposition.
+    /// The collision pieces usable as convex hulls (4 or more vertices), as [`ConvexPiece`]s,
+    /// merged as [`PieceMerge::SCANS`] allows; empty when the object has no V-HACD
+    /// decomposition.
     ///
     /// [`ConvexPiece`]: super::ConvexPiece
+    /// [`PieceMerge::SCANS`]: super::PieceMerge::SCANS
     pub fn convex_pieces(&self) -> Vec<super::ConvexPiece> {
-        self.collision_pieces
+        self.convex_pieces_with(super::PieceMerge::SCANS)
+    }
+
+    /// [`ScanObject::convex_pieces`] merged as `merge` allows ([`super::PieceMerge::NONE`]:
+    /// the decomposition's pieces as they are).
+    pub fn convex_pieces_with(&self, merge: super::PieceMerge) -> Vec<super::ConvexPiece> {
+        let pieces: Vec<super::ConvexPiece> = self
+            .collision_pieces
             .iter()
             .filter(|m| m.positions_m.len() >= 4)
             .map(|m| super::ConvexPiece {
                 points_m: m.positions_m.clone(),
             })
-            .collect()
+            .collect();
+        super::merge_convex_pieces(&pieces, merge)
     }
 }

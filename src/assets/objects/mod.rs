@@ -12,6 +12,7 @@ mod family;
 mod geometry;
 mod instance;
 mod library;
+mod merge;
 mod polygon;
 mod raw;
 mod span;
@@ -28,6 +29,7 @@ pub use error::{FileIssue, ObjectError};
 pub use family::ShapeFamily;
 pub use instance::{ObjectInstance, TRIANGLE_BUDGET};
 pub use library::{ObjectLibrary, ScanUse};
+pub use merge::{PieceMerge, merge_convex_pieces};
 pub use variation::{
     INDEPENDENT_CORRELATION, RatioSpread, ShapeVariation, VARIES_FACTOR, shape_variation,
 };
