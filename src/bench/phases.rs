@@ -163,8 +163,12 @@ impl Episode {
                 }
             };
         let settle_sim_s = world.time_s();
+        // The robot's meshes stay uploaded across episodes (below the mark); the episode's
+        // own are freed after it.
+        let robot_kept = render::keep_robot_meshes(renderer, ctx.robot);
         let mesh_mark = renderer.mesh_count();
-        let meshes = SceneMeshes::upload(renderer, &scene, ctx.robot, &placed, &world);
+        let meshes = robot_kept
+            .and_then(|()| SceneMeshes::upload(renderer, &scene, ctx.robot, &placed, &world));
         timing.setup_s = t0.elapsed().as_secs_f64();
 
         // Render.

@@ -62,7 +62,9 @@ pub use primitives::{box_mesh, capsule_mesh, cylinder_mesh, sphere_mesh};
 pub use readback::ReadbackLayout;
 pub use renderer::{DEFAULT_LOD_ERROR_MM, RenderConfig, RenderTimings, Renderer};
 pub use scene::{DrawItem, Lighting, MeshId, RenderScene};
-pub use world::{SceneMeshes, SceneObject, SceneSetup, camera_from_scene, pose_json};
+pub use world::{
+    SceneMeshes, SceneObject, SceneSetup, camera_from_scene, keep_robot_meshes, pose_json,
+};
 
 /// Instance id of pixels where nothing was drawn.
 pub const ID_BACKGROUND: u32 = 0;

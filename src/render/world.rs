@@ -7,7 +7,6 @@
 //! [`World::from_scene`]'s [`PlacedObject`]s) is `FIRST_OBJECT_ID + k`.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Matrix4, Translation3, UnitQuaternion, Vector3};
 
@@ -194,8 +193,8 @@ fn upload_fixed(renderer: &mut Renderer, scene: &Scene) -> Result<Vec<DrawItem>,
     Ok(fixed)
 }
 
-/// Uploads the visuals of the robot's links that the world has (mesh files once per file
-/// and scale); returns them and the links the world lacks.
+/// Uploads the visuals of the robot's links that the world has (mesh files once per file,
+/// scale and colour for the renderer's life); returns them and the links the world lacks.
 fn upload_robot(
     renderer: &mut Renderer,
     robot: &RobotModel,
@@ -203,7 +202,6 @@ fn upload_robot(
 ) -> Result<(Vec<RobotVisual>, Vec<String>), RenderError> {
     let mut robot_visuals = Vec::new();
     let mut missing_links = Vec::new();
-    let mut file_meshes: BTreeMap<(PathBuf, [u64; 3]), Vec<MeshId>> = BTreeMap::new();
     for link in &robot.links {
         if link.visuals.is_empty() {
             continue;
@@ -213,7 +211,7 @@ fn upload_robot(
             continue;
         }
         for shape in &link.visuals {
-            let meshes = upload_shape(renderer, shape, &mut file_meshes)?;
+            let meshes = upload_shape(renderer, shape)?;
             for mesh in meshes {
                 robot_visuals.push(RobotVisual {
                     link: link.name.clone(),
@@ -226,13 +224,25 @@ fn upload_robot(
     Ok((robot_visuals, missing_links))
 }
 
+/// Uploads the mesh files of every visual of `robot` that the renderer does not hold yet.
+/// A benchmark run calls this before its per-episode mark ([`Renderer::mesh_count`]), so the
+/// robot's meshes survive [`Renderer::truncate_meshes`] and are loaded and uploaded once per
+/// renderer, not once per episode.
+pub fn keep_robot_meshes(renderer: &mut Renderer, robot: &RobotModel) -> Result<(), RenderError> {
+    for shape in robot.links.iter().flat_map(|l| &l.visuals) {
+        if matches!(shape.geometry, Geometry::Mesh { .. }) {
+            upload_shape(renderer, shape)?;
+        }
+    }
+    Ok(())
+}
+
 /// Uploads one visual shape of a robot link: a primitive as a mesh, a mesh file with its
-/// scale baked in (the URDF colour on meshes without their own texture), reusing
-/// `file_meshes` for a file and scale already uploaded.
+/// scale baked in (the URDF colour on meshes without their own texture), reusing the
+/// renderer's meshes of a file, scale and colour already uploaded.
 fn upload_shape(
     renderer: &mut Renderer,
     shape: &assets::Shape,
-    file_meshes: &mut BTreeMap<(PathBuf, [u64; 3]), Vec<MeshId>>,
 ) -> Result<Vec<MeshId>, RenderError> {
     let rgba = shape.color_rgba.unwrap_or(DEFAULT_ROBOT_RGBA);
     Ok(match &shape.geometry {
@@ -256,9 +266,13 @@ fn upload_shape(
             vec![renderer.upload_mesh(&sphere_mesh(*radius_m as f32, LINK_SEGMENTS, rgba))?]
         }
         Geometry::Mesh { path, scale } => {
-            let key = (path.clone(), [scale.x, scale.y, scale.z].map(f64::to_bits));
-            if let Some(ids) = file_meshes.get(&key) {
-                ids.clone()
+            let key = (
+                path.clone(),
+                [scale.x, scale.y, scale.z].map(f64::to_bits),
+                shape.color_rgba.map(|c| c.map(f32::to_bits)),
+            );
+            if let Some(ids) = renderer.file_meshes(&key) {
+                ids
             } else {
                 let loaded =
                     assets::load_mesh_file(path).map_err(|e| setup_err(path.display(), e))?;
@@ -276,7 +290,7 @@ fn upload_shape(
                     }
                     ids.push(renderer.upload_mesh(&m)?);
                 }
-                file_meshes.insert(key, ids.clone());
+                renderer.keep_file_meshes(key, ids.clone());
                 ids
             }
         }

@@ -242,6 +242,8 @@ impl Renderer {
     /// long run that uploads each episode's objects calls this between episodes.
     pub fn truncate_meshes(&mut self, count: usize) {
         self.meshes.truncate(count);
+        self.file_meshes
+            .retain(|_, ids| ids.iter().all(|id| (id.0 as usize) < count));
         // The cache holds one reference; a texture also held by a caller's mesh stays.
         self.textures.retain(|(t, _)| Arc::strong_count(t) > 1);
     }

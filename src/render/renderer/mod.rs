@@ -11,7 +11,7 @@ use super::device::{
 };
 use super::error::RenderError;
 use super::frame::Frame;
-use super::scene::{DrawItem, Lighting, RenderScene};
+use super::scene::{DrawItem, Lighting, MeshId, RenderScene};
 use crate::assets::Texture;
 
 mod crop_views;
@@ -23,6 +23,9 @@ mod targets;
 mod visibility;
 
 use meshes::{GpuMesh, LodIndices};
+
+/// A robot mesh file as uploaded: its path, its URDF scale and colour (as bits).
+pub(crate) type FileMeshKey = (std::path::PathBuf, [u64; 3], Option<[u32; 4]>);
 use passes::{DrawUniform, FrameUniform};
 use pipelines::{Layouts, Pipelines};
 use targets::Targets;
@@ -175,6 +178,10 @@ pub struct Renderer {
     /// `meshes::lod_key`): the benchmark uploads each episode's objects again, and simplifying a
     /// 16,384-triangle scan takes about 10 ms.
     lod_cache: HashMap<u64, LodIndices>,
+    /// The meshes of robot mesh files uploaded so far, by file, scale and URDF colour
+    /// (`world::upload_robot`): every episode draws the same robot, and parsing its OBJ files
+    /// again took a fifth of a benchmark episode's time.
+    file_meshes: HashMap<FileMeshKey, Vec<MeshId>>,
     targets: HashMap<(u32, u32), Targets>,
     /// Readback of the per-object id rectangles of [`Self::unoccluded_pixel_counts`], kept
     /// across calls (grown as needed).
@@ -275,10 +282,23 @@ impl Renderer {
             meshes: Vec::new(),
             textures: Vec::new(),
             lod_cache: HashMap::new(),
+            file_meshes: HashMap::new(),
             targets: HashMap::new(),
             solo_rb: None,
             last_timings: RenderTimings::default(),
         })
+    }
+
+    /// The meshes uploaded before for a mesh file at a scale and colour
+    /// ([`Self::keep_file_meshes`]).
+    pub(crate) fn file_meshes(&self, key: &FileMeshKey) -> Option<Vec<MeshId>> {
+        self.file_meshes.get(key).cloned()
+    }
+
+    /// Remembers the meshes uploaded for a mesh file (meshes stay uploaded for the
+    /// renderer's life, so the ids stay valid).
+    pub(crate) fn keep_file_meshes(&mut self, key: FileMeshKey, ids: Vec<MeshId>) {
+        self.file_meshes.insert(key, ids);
     }
 
     /// The adapter in use (print it with [`super::adapter_summary`]).
