@@ -18,6 +18,20 @@ case "$part" in
   *) echo "tools/test-all.sh: unknown argument $part: expected --rust-only or --python-only" >&2; exit 1 ;;
 esac
 
+# The test processes create renderers too: without a runtime folder libwayland-client (which
+# the Vulkan stack probes) prints "error: XDG_RUNTIME_DIR is invalid or not set" into the log
+# for every one. The handme binary makes its own (src/cli/runtime_dir.rs); the tests get one
+# here, private and removed at the end.
+case "${XDG_RUNTIME_DIR:-}" in
+  /*) ;;
+  *)
+    XDG_RUNTIME_DIR="$(mktemp -d)"
+    chmod 700 "$XDG_RUNTIME_DIR"
+    export XDG_RUNTIME_DIR
+    trap 'rm -rf "$XDG_RUNTIME_DIR"' EXIT
+    ;;
+esac
+
 if [ "$part" != --python-only ]; then
   cargo test --workspace
 fi
