@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use super::class::ObjectClass;
 use super::error::{FileIssue, ObjectError};
-use crate::assets::ScanSource;
+use super::instance::ObjectInstance;
+use crate::assets::{ScanEntry, ScanSource};
 
 /// A class whose instances are a real scan, and which scan.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -87,34 +88,31 @@ impl ObjectLibrary {
                 .unwrap_or_default(),
             message: e.to_string(),
         })?;
+        // (class index, its scan) for every class that takes one.
+        let jobs: Vec<(usize, &ScanEntry)> = self
+            .classes
+            .iter()
+            .enumerate()
+            .filter(|(_, class)| only.is_none_or(|ids| ids.contains(&class.id)))
+            .filter_map(|(k, class)| {
+                let id = source.class_scan_id(class)?;
+                Some((k, entries.iter().find(|e| e.id == id)?))
+            })
+            .collect();
+        // Loading a scan and merging its pieces take tens of milliseconds each: spread over
+        // the cores, the results taken in class order (the first error in that order).
+        let classes = &self.classes;
+        let built = parallel_map(&jobs, |&(k, entry)| {
+            scan_instance(&classes[k], source, entry)
+        });
         let mut used = Vec::new();
-        for class in &mut self.classes {
-            if only.is_some_and(|ids| !ids.contains(&class.id)) {
-                continue;
-            }
-            let Some(entry) = source
-                .class_scan_id(class)
-                .and_then(|id| entries.iter().find(|e| e.id == id))
-            else {
-                continue;
-            };
-            let scan = source.load(entry).map_err(|e| ObjectError::Scan {
-                class: class.id.clone(),
-                path: entry.dir.clone(),
-                message: e.to_string(),
-            })?;
-            let instance = class.scan_instance(&scan).map_err(|e| match e {
-                ObjectError::Scan { class, message, .. } => ObjectError::Scan {
-                    class,
-                    path: entry.dir.clone(),
-                    message,
-                },
-                other => other,
-            })?;
-            class.scan = Some(std::sync::Arc::new(instance));
+        for (&(k, entry), instance) in jobs.iter().zip(built) {
+            let class = &mut self.classes[k];
+            class.scan = Some(std::sync::Arc::new(instance?));
             class.scan_dir = Some(entry.dir.clone());
             used.push(class.id.clone());
         }
+        used.sort();
         Ok(used)
     }
 
@@ -252,4 +250,55 @@ impl ObjectLibrary {
             .filter(|c| c.verbs.iter().any(|v| v == verb))
             .collect()
     }
+}
+
+/// The instance of `class`'s scan `entry` (loaded from `source`), errors naming its folder.
+fn scan_instance(
+    class: &ObjectClass,
+    source: &ScanSource,
+    entry: &ScanEntry,
+) -> Result<ObjectInstance, ObjectError> {
+    let scan = source.load(entry).map_err(|e| ObjectError::Scan {
+        class: class.id.clone(),
+        path: entry.dir.clone(),
+        message: e.to_string(),
+    })?;
+    class.scan_instance(&scan).map_err(|e| match e {
+        ObjectError::Scan { class, message, .. } => ObjectError::Scan {
+            class,
+            path: entry.dir.clone(),
+            message,
+        },
+        other => other,
+    })
+}
+
+/// `f` of every item, in order, computed on up to as many threads as there are cores.
+fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, std::num::NonZeroUsize::get)
+        .clamp(1, items.len().max(1));
+    let mut out: Vec<Option<R>> = (0..items.len()).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let f = &f;
+        let workers: Vec<_> = (0..threads)
+            .map(|t| {
+                scope.spawn(move || {
+                    let mine = items.iter().enumerate().skip(t).step_by(threads);
+                    mine.map(|(i, item)| (i, f(item))).collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for worker in workers {
+            let done = worker
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            for (i, r) in done {
+                out[i] = Some(r);
+            }
+        }
+    });
+    out.into_iter()
+        .map(|r| r.expect("every item was mapped by its worker"))
+        .collect()
 }
