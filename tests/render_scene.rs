@@ -607,3 +607,50 @@ fn crops_drawn_directly_match_crops_cut_from_the_frame() {
         "a channel mean moved by {worst_shift} levels"
     );
 }
+
+/// The robot's mesh files are uploaded once per renderer: kept below the benchmark's
+/// per-episode mark they survive `truncate_meshes`, a second keep uploads nothing, and
+/// truncating below them makes the next keep upload them again (no stale ids). The arm
+/// looks the same each time.
+#[test]
+fn robot_meshes_are_uploaded_once_and_survive_the_episode_mark() {
+    let Some(mut r) = renderer_or_skip() else {
+        return;
+    };
+    let scene = handme::scene::load_scene(&common::root().join("scenes/reference.toml")).unwrap();
+    let robot = assets::load_robot(&scene.robot_urdf, &assets::scene_package_path(&scene)).unwrap();
+    let lib = assets::ObjectLibrary::bundled().unwrap();
+    let mut empty = scene.clone();
+    empty.objects.placed.clear();
+    empty.objects.sample = None;
+    let (world, _) =
+        handme::sim::World::from_scene(&empty, &lib, 0, handme::sim::WorldConfig::default())
+            .unwrap();
+    handme::render::keep_robot_meshes(&mut r, &robot).unwrap();
+    let mark = r.mesh_count();
+    assert!(
+        mark >= 8,
+        "the arm's mesh files are uploaded: {mark} meshes"
+    );
+    handme::render::keep_robot_meshes(&mut r, &robot).unwrap();
+    assert_eq!(r.mesh_count(), mark, "a second keep uploads nothing");
+    let first = robot_frame(&mut r, &empty, &robot, &world);
+    assert!(
+        r.mesh_count() > mark,
+        "the episode's table and floor come after the mark"
+    );
+    r.truncate_meshes(mark);
+    let again = robot_frame(&mut r, &empty, &robot, &world);
+    assert_eq!(again.ids, first.ids, "the kept meshes draw the same arm");
+    r.truncate_meshes(0);
+    handme::render::keep_robot_meshes(&mut r, &robot).unwrap();
+    assert_eq!(
+        r.mesh_count(),
+        mark,
+        "uploaded again after a truncation below them"
+    );
+    let fresh = robot_frame(&mut r, &empty, &robot, &world);
+    assert_eq!(fresh.ids, first.ids);
+    let (mean, _) = colour_difference(&fresh.rgb, &first.rgb);
+    assert!(mean < 0.5, "mean colour difference {mean}");
+}

@@ -714,3 +714,64 @@ fn faster_settling_fails_no_layout_that_built_before() {
         "{steps_now} vs {steps_before} steps"
     );
 }
+
+/// A scan's merged collision pieces stay within the merge tolerance of its V-HACD pieces:
+/// seeded points in the scan's box that a merged piece holds lie within 2 mm (plus the
+/// distance bound's slack) of an original piece, a can becomes a few pieces, and the thin
+/// wrench keeps all of its own.
+#[test]
+fn merged_scan_pieces_stay_within_two_millimetres_of_the_decomposition() {
+    use handme::assets::{ConvexPiece, PieceMerge, ScanSource};
+    use rand::{RngExt, SeedableRng};
+    let dir = handme::data::bundled_assets_dir().unwrap();
+    let source = ScanSource::ycb(std::slice::from_ref(&dir));
+    let entries = source.discover().unwrap();
+    let load = |id: &str| {
+        source
+            .load(entries.iter().find(|e| e.id == id).unwrap())
+            .unwrap()
+    };
+    for (id, most_merged) in [
+        ("005_tomato_soup_can", 16),
+        ("025_mug", 50),
+        ("011_banana", 20),
+    ] {
+        let scan = load(id);
+        let original = scan.convex_pieces_with(PieceMerge::NONE);
+        let merged = scan.convex_pieces();
+        assert!(merged.len() <= most_merged, "{id}: {} pieces", merged.len());
+        let hull = |p: &[ConvexPiece]| {
+            let pts = p.iter().flat_map(|c| c.points_m.iter());
+            let lo = pts
+                .clone()
+                .fold([f32::MAX; 3], |a, q| [0, 1, 2].map(|k| a[k].min(q[k])));
+            let hi = pts.fold([f32::MIN; 3], |a, q| [0, 1, 2].map(|k| a[k].max(q[k])));
+            (lo, hi)
+        };
+        let (lo, hi) = hull(&original);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut inside, mut checked) = (0, 0);
+        while checked < 300 {
+            let p: [f32; 3] = [0, 1, 2].map(|k| lo[k] + (hi[k] - lo[k]) * rng.random::<f32>());
+            checked += 1;
+            if !merged.iter().any(|c| c.contains_point(p, 0.0)) {
+                continue;
+            }
+            inside += 1;
+            assert!(
+                original.iter().any(|c| c.contains_point(p, 0.0025)),
+                "{id}: {p:?} is in a merged piece but over 2 mm from the scan's pieces"
+            );
+        }
+        assert!(
+            inside > 20,
+            "{id}: only {inside} of {checked} points inside"
+        );
+    }
+    let wrench = load("042_adjustable_wrench");
+    assert_eq!(
+        wrench.convex_pieces().len(),
+        wrench.convex_pieces_with(PieceMerge::NONE).len(),
+        "a flat tool keeps its pieces"
+    );
+}
