@@ -1,6 +1,6 @@
 //! Merging the convex pieces of a collision compound: two pieces become the hull of both
 //! when that hull strays from the original pieces by no more than a tolerance. A scan's
-//! V-HACD decomposition has 40-64 pieces, where a can is one convex shape and a mug a few;
+//! V-HACD decomposition has 19-64 pieces, where a can is one convex shape and a mug a few;
 //! every piece is a collider the physics tests against the table and the fingers each step,
 //! so fewer pieces make a step cheaper at a bounded change of shape.
 //!
@@ -40,8 +40,8 @@ impl PieceMerge {
     /// least 15 mm thick, hulls of at most 64 vertices. The 23 YCB scans' V-HACD pieces
     /// number 1,271 (19-64 a scan); merged, 444 (2-49), and grasp-bench's grasps of the scans
     /// simulate about twice as fast with the same outcomes (seeds 0 and 1, 6 trials: 239 of
-    /// 240 either way). Thinner objects (the wrench, fork, knife and scissors) lost grasps
-    /// when merged: 4-5 of 12 wrench trials against 1.
+    /// 240 either way). Merged without the floor, the wrench lost grasps (4-5 of 12 trials
+    /// against 1); the floor keeps it, the fork, the knife and the scissors as decomposed.
     pub const SCANS: PieceMerge = PieceMerge {
         tolerance_m: 0.002,
         min_width_m: 0.015,
