@@ -387,6 +387,21 @@ fn robot_frame(
     r.render(&meshes.render_scene(world), &cam).unwrap()
 }
 
+/// The reference scene without its objects, its robot, and the scene's settled world: the
+/// arm alone at home.
+fn arm_only_reference() -> (handme::scene::Scene, assets::RobotModel, handme::sim::World) {
+    let scene = handme::scene::load_scene(&common::root().join("scenes/reference.toml")).unwrap();
+    let robot = assets::load_robot(&scene.robot_urdf, &assets::scene_package_path(&scene)).unwrap();
+    let lib = assets::ObjectLibrary::bundled().unwrap();
+    let mut empty = scene;
+    empty.objects.placed.clear();
+    empty.objects.sample = None;
+    let (world, _) =
+        handme::sim::World::from_scene(&empty, &lib, 0, handme::sim::WorldConfig::default())
+            .unwrap();
+    (empty, robot, world)
+}
+
 /// The arm is drawn with Drake's visual meshes: every arm link's visuals are the bundled
 /// mesh files, the arm's silhouette differs from that of the same arm drawn as its collision
 /// primitives (which span the same boxes), and its pixels show both of the meshes' colours.
@@ -395,8 +410,7 @@ fn the_arm_is_drawn_with_its_visual_meshes() {
     let Some(mut r) = renderer_or_skip() else {
         return;
     };
-    let scene = handme::scene::load_scene(&common::root().join("scenes/reference.toml")).unwrap();
-    let robot = assets::load_robot(&scene.robot_urdf, &assets::scene_package_path(&scene)).unwrap();
+    let (empty, robot, world) = arm_only_reference();
     let mesh_dir = common::iiwa_dir().join("meshes/visual");
     for i in 0..=7 {
         let link = robot.link(&format!("iiwa_link_{i}")).unwrap();
@@ -418,13 +432,6 @@ fn the_arm_is_drawn_with_its_visual_meshes() {
             "link {i}: collisions stay primitives"
         );
     }
-    let lib = assets::ObjectLibrary::bundled().unwrap();
-    let mut empty = scene.clone();
-    empty.objects.placed.clear();
-    empty.objects.sample = None;
-    let (world, _) =
-        handme::sim::World::from_scene(&empty, &lib, 0, handme::sim::WorldConfig::default())
-            .unwrap();
     let mut primitives = robot.clone();
     for l in primitives.links.iter_mut() {
         if l.name.starts_with("iiwa_link_") {
@@ -617,15 +624,7 @@ fn robot_meshes_are_uploaded_once_and_survive_the_episode_mark() {
     let Some(mut r) = renderer_or_skip() else {
         return;
     };
-    let scene = handme::scene::load_scene(&common::root().join("scenes/reference.toml")).unwrap();
-    let robot = assets::load_robot(&scene.robot_urdf, &assets::scene_package_path(&scene)).unwrap();
-    let lib = assets::ObjectLibrary::bundled().unwrap();
-    let mut empty = scene.clone();
-    empty.objects.placed.clear();
-    empty.objects.sample = None;
-    let (world, _) =
-        handme::sim::World::from_scene(&empty, &lib, 0, handme::sim::WorldConfig::default())
-            .unwrap();
+    let (empty, robot, world) = arm_only_reference();
     handme::render::keep_robot_meshes(&mut r, &robot).unwrap();
     let mark = r.mesh_count();
     assert!(

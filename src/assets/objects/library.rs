@@ -112,7 +112,7 @@ impl ObjectLibrary {
             class.scan_dir = Some(entry.dir.clone());
             used.push(class.id.clone());
         }
-        used.sort();
+        // In class order, which is by id.
         Ok(used)
     }
 

@@ -333,6 +333,14 @@ mod tests {
         ConvexPiece { points_m }
     }
 
+    /// A 100 x 40 mm box of height `z_m` cut in two halves across its length.
+    fn box_halves(z_m: f32) -> [ConvexPiece; 2] {
+        [
+            cuboid([0.0, 0.0, 0.0], [0.05, 0.04, z_m]),
+            cuboid([0.05, 0.0, 0.0], [0.1, 0.04, z_m]),
+        ]
+    }
+
     const MM: PieceMerge = PieceMerge {
         tolerance_m: 0.001,
         min_width_m: 0.0,
@@ -345,10 +353,7 @@ mod tests {
 
     #[test]
     fn two_halves_of_a_box_become_the_box() {
-        let halves = [
-            cuboid([0.0, 0.0, 0.0], [0.05, 0.04, 0.03]),
-            cuboid([0.05, 0.0, 0.0], [0.1, 0.04, 0.03]),
-        ];
+        let halves = box_halves(0.03);
         let merged = merge_convex_pieces(&halves, MM);
         assert_eq!(merged.len(), 1);
         assert_eq!(merged[0].points_m.len(), 8, "only the box's corners stay");
@@ -410,10 +415,7 @@ mod tests {
 
     #[test]
     fn the_vertex_cap_stops_a_merge() {
-        let halves = [
-            cuboid([0.0, 0.0, 0.0], [0.05, 0.04, 0.03]),
-            cuboid([0.05, 0.0, 0.0], [0.1, 0.04, 0.03]),
-        ];
+        let halves = box_halves(0.03);
         let capped = PieceMerge {
             max_vertices: 7,
             ..MM
@@ -424,10 +426,7 @@ mod tests {
     #[test]
     fn a_thin_object_keeps_its_pieces() {
         // A 5 mm plate cut in two merges when thin objects may, and not under a 15 mm floor.
-        let halves = [
-            cuboid([0.0, 0.0, 0.0], [0.05, 0.04, 0.005]),
-            cuboid([0.05, 0.0, 0.0], [0.1, 0.04, 0.005]),
-        ];
+        let halves = box_halves(0.005);
         assert_eq!(merge_convex_pieces(&halves, MM).len(), 1);
         let floor = PieceMerge {
             min_width_m: 0.015,
